@@ -119,7 +119,32 @@ def test_knee_limit_pin():
     assert violation(J["right_ankle"], back, X)[0] == 0
     # ...bent forwards (towards the camera) by ~40 degrees is hyperextension
     fwd = np.array([[-0.1, 0.8, 3.75]])
-    assert violation(J["right_ankle"], fwd, X)[0] == pytest.approx(np.arcsin(0.25 / np.hypot(0.3, 0.25)) - np.radians(10), abs=1e-6)
+    # (the hyperextension limit, plus the hinge turned 180 - 60 degrees the wrong way)
+    hyper = np.arcsin(0.25 / np.hypot(0.3, 0.25)) - np.radians(10)
+    assert violation(J["right_ankle"], fwd, X)[0] == pytest.approx(hyper + np.radians(120), abs=1e-6)
+    # ...and bent sideways (outwards, -x) by 90 degrees of flexion is 90 - 60
+    # degrees out of the hinge, at full weight (bent more than 30 degrees)
+    side = np.array([[-0.4, 0.5, 4.0]])
+    assert violation(J["right_ankle"], side, X)[0] == pytest.approx(np.radians(30), abs=1e-6)
+    # a knee bent only 15 degrees sideways counts half (no hinge axis when straight)
+    side15 = X[0, J["right_knee"]] + 0.3 * np.array([[-np.sin(np.radians(15)), np.cos(np.radians(15)), 0.0]])
+    assert violation(J["right_ankle"], side15, X)[0] == pytest.approx(np.radians(30) * 0.5, abs=1e-6)
+
+
+def test_elbow_hinge_pin():
+    # arm hanging at the side, trunk facing -z (the camera); the forearm bent
+    # forwards (towards the camera) is flexion, backwards by more than 15
+    # degrees is hyperextension
+    X = np.zeros((1, 16, 3))
+    J = JOINT_INDEX
+    X[0, J["right_shoulder"]] = [-0.2, -0.5, 4.0]
+    X[0, J["left_shoulder"]] = [0.2, -0.5, 4.0]
+    X[0, J["chest"]] = [0.0, -0.3, 4.0]
+    X[0, J["right_elbow"]] = [-0.2, -0.2, 4.0]
+    fwd = X[0, J["right_elbow"]] + 0.25 * np.array([[0.0, np.cos(np.radians(60)), -np.sin(np.radians(60))]])
+    assert violation(J["right_wrist"], fwd, X)[0] == 0
+    back = X[0, J["right_elbow"]] + 0.25 * np.array([[0.0, np.cos(np.radians(40)), np.sin(np.radians(40))]])
+    assert violation(J["right_wrist"], back, X)[0] == pytest.approx(np.radians(25), abs=1e-6)
 
 
 def test_brightness_cue():

@@ -25,10 +25,15 @@ abdomen       trunk   sagittal angle of chest->abdomen in [-90, 35]
 hips          trunk   on their own side: ``d . right`` >= 0.2 (right)
 knees         pelvis  thigh sagittal angle in [-40, 140] (extension 40,
                       flexion 140); abduction <= 55, adduction <= 35
-ankles        pelvis  knee bends backwards: hyperextension <= 10
+ankles        pelvis  knee bends backwards: hyperextension <= 10;
+                      a bent knee's bending axis within 60 of the
+                      pelvis's left-right axis (a hinge; hip rotation
+                      turns it by up to about 45)
 elbows        trunk   upper-arm extension (backwards) <= 75 unless the
                       arm is raised above horizontal
-wrists        --      elbow flexion <= 160 (angle between the segments)
+wrists        trunk   elbow flexion <= 160 (angle between the segments);
+                      the hinge bends forwards about ``right``: the
+                      other way by at most 15
 ============  ======  ================================================
 
 :func:`violation` returns by how much (radians) a candidate breaks its
@@ -42,6 +47,13 @@ import numpy as np
 from ..skeleton import JOINT_INDEX as J
 
 _DEG = np.pi / 180
+
+#: How far (degrees) the forearm may bend backwards about the trunk's right
+#: axis (measured on the shared mocap: at most 13 degrees).
+ELBOW_HYPEREXTENSION_DEG = 15.0
+#: How far (degrees) a bent knee's bending axis may turn from the pelvis's
+#: left-right axis (hip rotation, +-45, with slack; the shared mocap: within 35 but for a dance).
+KNEE_HINGE_DEG = 60.0
 
 
 def _unit(v):
@@ -124,7 +136,11 @@ def violation(joint: int, cand_cam: np.ndarray, joints_cam: np.ndarray) -> np.nd
         a = _unit(X[..., elbow, :] - X[..., shoulder, :])
         b = d_from(elbow)
         flex = np.arccos(np.clip(_dot(a, b), -1, 1))
-        return np.maximum(flex - 160 * _DEG, 0)
+        # the elbow is a hinge: flexing, the forearm turns about the trunk's
+        # right axis (a x b points along +right); bending the other way
+        # (hyperextension) is limited to ELBOW_HYPEREXTENSION_DEG
+        hyper = np.arcsin(np.clip(-_dot(np.cross(a, b), right), -1, 1))
+        return np.maximum(flex - 160 * _DEG, 0) + np.maximum(hyper - ELBOW_HYPEREXTENSION_DEG * _DEG, 0)
     # legs: pelvis frame
     rh, lh, ab = X[..., J["right_hip"], :], X[..., J["left_hip"], :], X[..., J["abdomen"], :]
     p_right, p_up, p_fwd = body_frame(rh, lh, 0.5 * (rh + lh), ab)
@@ -143,22 +159,47 @@ def violation(joint: int, cand_cam: np.ndarray, joints_cam: np.ndarray) -> np.nd
         # flexion is a rotation about -right: sin(flexion) = -(a x b) . right
         s = -_dot(np.cross(a, b), p_right)
         flex = np.arcsin(np.clip(s, -1, 1))
-        return np.maximum(-10 * _DEG - flex, 0)
+        return np.maximum(-10 * _DEG - flex, 0) + _knee_hinge_violation(a, b, -p_right)
     return zero
+
+
+def _knee_hinge_violation(thigh, shank, flex_axis):
+    """Radians by which a bent knee turns out of its hinge.
+
+    The knee bends about one axis, ``flex_axis`` (the pelvis's left axis)
+    turned about the thigh by the hip's rotation; the hinge angle is how far
+    the actual bending axis (thigh x shank) is turned from that line about
+    the thigh (0-180 degrees: sideways is 90, bent the wrong way 180 -- this
+    adds to the hyperextension limit, which alone was measured too weak).
+    Beyond KNEE_HINGE_DEG it is a violation, scaled by how bent the knee is
+    (full from 30 degrees of flexion: a straight knee has no axis).
+    thigh, shank : (..., 3) unit; flex_axis : (..., 3) unit.
+    """
+    c = np.cross(thigh, shank)
+    h = flex_axis - _dot(flex_axis, thigh)[..., None] * thigh
+    h = _unit(h)
+    hinge = np.abs(np.arctan2(_dot(c, np.cross(thigh, h)), _dot(c, h)))
+    bend = np.arcsin(np.clip(np.linalg.norm(c, axis=-1), 0, 1))
+    weight = np.minimum(bend / (30 * _DEG), 1.0)
+    return np.maximum(hinge - KNEE_HINGE_DEG * _DEG, 0) * weight
 
 
 #: Soft posture prior: (joint, parent-relative neutral direction in the trunk
 #: frame as (right, up, forward) weights, scale in degrees).  The neutral
-#: directions are those of the standing default skeleton; "side" flips the
-#: right component for left joints.  The cost is (angle to neutral / scale)^2:
+#: directions are those of a standing body; "side" flips the
+#: right component for left joints.  The hip joints sit in front of the
+#: lumbar spine (the abdomen joint), about 20 degrees forward of the
+#: abdomen's frontal plane: every shared mocap rig puts them there (median
+#: forward component 0.30-0.46), and it is what tells a pelvis tipped
+#: forward from one tipped back when the body faces the camera.  The cost is (angle to neutral / scale)^2:
 #: a spine, neck or pelvis rarely bends far from its neutral, limbs often do,
 #: so their scales are wide.
 _PRIOR = {
     "neck": ((0.0, 1.0, 0.0), 30.0),
     "head": ((0.0, 1.0, 0.0), 40.0),
     "abdomen": ((0.0, -1.0, 0.0), 20.0),
-    "right_hip": ((0.055, -0.06, 0.0), 25.0),
-    "left_hip": ((-0.055, -0.06, 0.0), 25.0),
+    "right_hip": ((0.55, -0.75, 0.35), 25.0),
+    "left_hip": ((-0.55, -0.75, 0.35), 25.0),
     "right_elbow": ((0.0, -1.0, 0.0), 75.0),
     "left_elbow": ((0.0, -1.0, 0.0), 75.0),
     "right_knee": ((0.0, -1.0, 0.0), 60.0),
