@@ -33,7 +33,7 @@ from .expand import candidates_for, posture_costs
 from .viterbi import viterbi2
 
 ACCEL_SCALE_M_S2 = 20.0
-LIMIT_SCALE_RAD = 0.15
+LIMIT_SCALE_RAD = 0.05
 LENGTHEN_SCALE = 0.05
 
 
