@@ -9,8 +9,9 @@ BODY_25B reference at frame 0 (humanimation.track.reference), the 16 joints
 are tracked through the frames, and the tracks are compared with the
 reference on the 12 limb joints: median and 90th-percentile pixel distance,
 the most consecutive frames each joint was lost, and frames per second
-(tracking alone on frames already decoded, one OpenCV thread; and end to
-end from the file).  The same for plain ``cv2.calcOpticalFlowPyrLK`` with
+(tracking alone on frames already decoded, one OpenCV thread, per second
+of CPU time, ``time.process_time``, so that other load on the machine does
+not count; and end to end from the file, wall time).  The same for plain ``cv2.calcOpticalFlowPyrLK`` with
 default settings.  When ``humanimation.reconstruct`` exists, the tracks are
 lifted to 3D with the camera of cameras_cam01_cam02.json and compared with
 the triangulated TRC in that camera's frame (root-relative MPJPE, root =
@@ -117,12 +118,14 @@ def run_camera(cam: str, data: Path, n_frames: int, tmp: Path, keyframe_every=()
     track(source.frames(0, n, gray=True), ann, n_frames=n, image_size=source.image_size, fps=source.fps,
           progress=False)
     end_to_end = n / (time.perf_counter() - t0)
-    plain, plain_s = track_plain_lk(frames, ann, n_frames=n, image_size=source.image_size, fps=source.fps)
+    c0 = time.process_time()
+    plain, _ = track_plain_lk(frames, ann, n_frames=n, image_size=source.image_size, fps=source.fps)
+    plain_s = time.process_time() - c0
     cv2.setNumThreads(-1)
 
     result = {"cam": cam, "n": n, "ours": pixel_errors(ours.tracks.uv, ref[:n]), "plain": pixel_errors(plain.uv, ref[:n])}
     result["ref"] = ref[:n]
-    result["ours"]["fps"] = ours.frames_per_s
+    result["ours"]["fps"] = ours.frames_per_cpu_s
     result["ours"]["fps_end_to_end"] = end_to_end
     result["plain"]["fps"] = n / plain_s
     result["plain"]["fps_end_to_end"] = float("nan")
@@ -233,7 +236,7 @@ def main(argv=None) -> int:
             print(f"{'':28s}{'ours':>12s}{'plain LK':>12s}")
             for key, label in (("median_px", "median error (px)"), ("p90_px", "p90 error (px)"),
                                ("missing_frac", "limb points missing"), ("max_lost_frames", "max frames lost"),
-                               ("fps", "tracking fps (1 thread)"), ("fps_end_to_end", "fps incl. decoding")):
+                               ("fps", "tracking fps (CPU, 1 thr)"), ("fps_end_to_end", "fps incl. decoding")):
                 print(f"  {label:26s}{r['ours'][key]:12.2f}{r['plain'][key]:12.2f}")
             print("  per joint median px (ours / plain):")
             for k, n in enumerate(LIMB_JOINTS):

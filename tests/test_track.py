@@ -15,7 +15,8 @@ from humanimation.io.annotations import (Annotations, annotations_from_dict, ann
                                          load_annotations, save_annotations)
 from humanimation.io.tracks import load_tracks
 from humanimation.skeleton import JOINT_INDEX, JOINT_NAMES
-from humanimation.track import STATUS, TrackOptions, longest_runs, track, track_plain_lk
+from humanimation.track import STATUS, PassSettings, TrackOptions, longest_runs, track, track_plain_lk
+from humanimation.track.passes import LOST_CODES
 from humanimation.track.constraints import SkeletonLimits, bone_lengths, check_step
 from humanimation.track.reference import joints_from_body25b
 from humanimation.track.tracker import from_work, to_work
@@ -106,19 +107,46 @@ def test_work_scale_round_trip_and_pixel_centres():
     assert np.allclose(to_work([[0.5, 0.5]], 0.5), [[0.0, 0.0]])
 
 
-def test_occluded_patch_is_missing_with_zero_confidence_then_recovered():
+def test_occluded_patch_is_predicted_briefly_then_missing_then_recovered():
     j = 5
     frames, uv = make_scene(occlude=(j, 10, 20))
-    r = run_track(frames, annotations_from_points(uv[0], (W, H)))
+    opts = TrackOptions(passes=PassSettings(predict_frames=4))
+    r = run_track(frames, annotations_from_points(uv[0], (W, H)), options=opts)
     e = errors(r, uv)
-    assert np.all(np.isnan(r.tracks.uv[10:20, j]))
-    assert np.all(r.tracks.confidence[10:20, j] == 0)
     assert r.status[10, j] == STATUS["lost_appearance"]
+    assert all(r.status[t, j] in LOST_CODES for t in range(10, 20))
+    # Frames 10-13: a prediction, carried with the parent, with low and falling confidence.
+    c = r.tracks.confidence[10:14, j]
+    assert np.all(np.isfinite(e[10:14, j])) and e[10:14, j].max() < 8.0
+    assert np.all(c > 0) and np.all(c <= PassSettings().predict_conf) and np.all(np.diff(c) < 0)
+    # Longer than predict_frames: missing, confidence 0.
+    assert np.all(np.isnan(r.tracks.uv[14:20, j])) and np.all(r.tracks.confidence[14:20, j] == 0)
     assert np.all(np.isfinite(e[21:, j])) and e[21:, j].max() < 1.0       # found again after
     assert r.status[20:22, j].tolist().count(STATUS["recovered"]) == 1
     others = np.delete(e, j, axis=1)
     assert np.all(np.isfinite(others)) and others.max() < 1.0
+    assert r.longest_loss()[j] == 6
+
+
+def test_prediction_off_marks_an_occluded_patch_missing():
+    j = 5
+    frames, uv = make_scene(occlude=(j, 10, 20))
+    r = run_track(frames, annotations_from_points(uv[0], (W, H)),
+                  options=TrackOptions(passes=PassSettings(predict_frames=0)))
+    assert np.all(np.isnan(r.tracks.uv[10:20, j])) and np.all(r.tracks.confidence[10:20, j] == 0)
     assert r.longest_loss()[j] == 10
+
+
+def test_predicted_joint_stays_within_reach_of_its_parent():
+    from humanimation.track.passes import TrackingPass
+    frames, uv = make_scene(3)
+    p = TrackingPass(PassSettings())
+    p.start(frames[0], uv[0])
+    j, par = JOINT_INDEX["right_wrist"], JOINT_INDEX["right_elbow"]
+    p.uv[j] = p.uv[par] + 10 * (uv[0, j] - uv[0, par])       # flung far out along its bone
+    p._keep_in_reach(j)
+    reach = np.linalg.norm(p.uv[j] - p.uv[par])
+    assert np.isclose(reach, PassSettings().reach * np.linalg.norm(uv[0, j] - uv[0, par]))
 
 
 def test_keyframe_correction_retracks_backward():
@@ -126,8 +154,9 @@ def test_keyframe_correction_retracks_backward():
     frames, uv = make_scene(retexture=(j, 12))
     ann0 = annotations_from_points(uv[0], (W, H))
     plain = run_track(frames, ann0)
-    lost = np.isnan(plain.tracks.uv[12:30, j, 0])
+    lost = np.isin(plain.status[12:30, j], list(LOST_CODES))
     assert lost.sum() >= 10          # the changed patch cannot be verified any more
+    assert np.all(plain.tracks.confidence[12:30, j][lost] <= PassSettings().predict_conf)
 
     kf = dict(ann0.keyframes)
     kf[30] = {JOINT_NAMES[j]: (float(uv[30, j, 0]), float(uv[30, j, 1]))}

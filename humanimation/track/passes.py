@@ -39,6 +39,19 @@ LOST_CODES = frozenset(i for i, n in enumerate(STATUS_NAMES) if n.startswith("lo
 _CHILDREN = [[c for c in range(NUM_JOINTS) if PARENTS[c] == j] for j in range(NUM_JOINTS)]
 
 
+def _root_first() -> tuple[int, ...]:
+    order = [j for j in range(NUM_JOINTS) if PARENTS[j] < 0]
+    for j in order:
+        order.extend(_CHILDREN[j])
+    return tuple(order)
+
+
+#: Joints ordered so that a parent comes before its children.
+_ROOT_FIRST = _root_first()
+#: Index into :func:`~.constraints.bone_lengths` of the bone ending at each joint (-1 at the root).
+_BONE_OF = np.cumsum([PARENTS[j] >= 0 for j in range(NUM_JOINTS)]) - 1
+
+
 
 @dataclass(frozen=True)
 class PassSettings:
@@ -52,6 +65,12 @@ class PassSettings:
     recover_frac : search radius as a fraction of the body size
     patch_px : template side
     velocity_damping : fraction of last displacement used as the next guess
+    predict_frames : a lost joint's predicted position is output for this many
+        frames (low confidence), then it is missing until found again
+    predict_conf : confidence of a prediction on its first lost frame,
+        falling linearly to 0 over ``predict_frames``
+    reach : a predicted joint stays within this factor of its keyframe bone
+        length from its parent
     """
 
     flow: FlowSettings = field(default_factory=FlowSettings)
@@ -64,6 +83,9 @@ class PassSettings:
     recover_frac: float = 0.08
     patch_px: int = 21
     velocity_damping: float = 0.5
+    predict_frames: int = 10
+    predict_conf: float = 0.2
+    reach: float = 1.2
 
 
 class TrackingPass:
@@ -79,6 +101,8 @@ class TrackingPass:
         self.key_lengths = np.full(len(bone_lengths(self.uv)), np.nan)
         self.body_px = 0.0
         self.img = None
+        self.lost_frames = np.zeros(NUM_JOINTS, int)
+        self.predicted = np.zeros(NUM_JOINTS, bool)
 
     def start(self, img: np.ndarray, uv_key: np.ndarray, hidden: np.ndarray | None = None) -> None:
         """Begin on keyframe image ``img`` (H, W) uint8 with joints ``uv_key`` (16, 2) (NaN: not tracked)."""
@@ -94,10 +118,12 @@ class TrackingPass:
                 self.alive[j] = True
                 self.hidden[j] = False
                 self.vel[j] = 0
+                self.lost_frames[j] = 0
                 self.templates.set_key(j, img, uv_key[j])
             else:
                 self.alive[j] = False
                 self.hidden[j] = True
+            self.predicted[j] = False
         placed = np.isfinite(self.uv[:, 0])
         if placed.any():
             lengths = bone_lengths(self.uv)
@@ -106,8 +132,20 @@ class TrackingPass:
             self.body_px = max(self.body_px, body_size_px(self.uv))
 
     def output(self) -> np.ndarray:
-        """Current positions, shape (16, 2), NaN where not seen."""
-        return np.where(self.alive[:, None], self.uv, np.nan)
+        """Current positions, shape (16, 2): seen or predicted; NaN where missing."""
+        return np.where((self.alive | self.predicted)[:, None], self.uv, np.nan)
+
+    def _keep_in_reach(self, j: int) -> None:
+        """Pull a predicted joint back onto the circle of ``reach`` x its keyframe bone length around its parent."""
+        p = PARENTS[j]
+        if p < 0 or not np.all(np.isfinite(self.uv[p])):
+            return
+        length = self.key_lengths[_BONE_OF[j]]
+        d = self.uv[j] - self.uv[p]
+        n = float(np.hypot(*d))
+        limit = self.s.reach * length
+        if np.isfinite(limit) and n > limit > 0:
+            self.uv[j] = self.uv[p] + d * (limit / n)
 
     def step(self, img: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Track into the next image (grey (H, W) uint8, working scale).
@@ -167,13 +205,23 @@ class TrackingPass:
         for j in np.flatnonzero(alive & (conf > s.ncc_update)):
             self.templates.update_recent(j, img, self.uv[j])
 
-        # 5. Lost joints move with their seen neighbours, then are searched for
-        #    (not when occluded this frame: the occluder is in the way).
+        # 5. Lost joints are predicted: carried along rigidly with their parent
+        #    (the bone keeps its last image vector), else with the mean motion
+        #    of their seen neighbours; kept within reach of the parent.  Then
+        #    they are searched for (not when occluded this frame: the occluder
+        #    is in the way).
         lost = ~alive & ~self.hidden & np.isfinite(self.uv[:, 0])
-        for j in np.flatnonzero(lost):
-            nb = [k for k in [PARENTS[j], *_CHILDREN[j]] if k >= 0 and alive[k]]
-            if nb:
-                self.uv[j] += np.mean([self.uv[k] - uv_prev[k] for k in nb], axis=0)
+        for j in _ROOT_FIRST:
+            if not lost[j]:
+                continue
+            par = PARENTS[j]
+            if par >= 0 and not self.hidden[par] and np.all(np.isfinite(self.uv[par])):
+                self.uv[j] = uv_prev[j] + (self.uv[par] - uv_prev[par])
+            else:
+                nb = [k for k in _CHILDREN[j] if alive[k]]
+                if nb:
+                    self.uv[j] += np.mean([self.uv[k] - uv_prev[k] for k in nb], axis=0)
+            self._keep_in_reach(j)
             self.vel[j] = 0
             if self.templates.key[j] is None or status[j] == STATUS["lost_appearance"]:
                 continue
@@ -184,6 +232,10 @@ class TrackingPass:
                 alive[j] = True
                 status[j] = STATUS["recovered"]
                 conf[j] = 0.7 * best
+        self.lost_frames = np.where(alive, 0, self.lost_frames + 1)
+        predicted = ~alive & ~self.hidden & np.isfinite(self.uv[:, 0]) & (self.lost_frames <= s.predict_frames)
+        conf[predicted] = s.predict_conf * (1 - self.lost_frames[predicted] / (s.predict_frames + 1))
+        self.predicted = predicted
         self.alive = alive
         self.img = img
         return self.output(), conf, status

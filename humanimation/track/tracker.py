@@ -5,8 +5,10 @@ the whole video; at every later keyframe the user's points replace the
 tracked ones.  Between two keyframes a backward pass runs from the later
 keyframe to the earlier one, and the two are blended per joint and frame,
 each weighted by its confidence and by its closeness in time to the
-keyframe it started from (re-tracking between keyframes).  Where both
-passes lose a joint it is missing (NaN, confidence 0), never guessed.
+keyframe it started from (re-tracking between keyframes).  A joint a
+pass loses is predicted (carried with its parent) for a few frames, with
+low confidence; lost longer, and where no pass has it, it is missing (NaN,
+confidence 0).
 
 Flow runs on a downscaled grey copy of each frame (``flow_scale``); all
 results are returned in full-resolution pixels, (u, v) = (column, row),
@@ -61,21 +63,29 @@ class TrackResult:
     status : array, shape (N, 16), int codes into :data:`STATUS_NAMES`
     flow_scale : working scale used for flow
     seconds : wall time of tracking, decoding included
+    cpu_seconds : CPU time of this process during tracking (all its threads),
+        decoding included: unlike wall time, not inflated by other load
     """
 
     tracks: Tracks
     status: np.ndarray
     flow_scale: float
     seconds: float
+    cpu_seconds: float = float("nan")
 
     @property
     def frames_per_s(self) -> float:
         return self.tracks.n_frames / self.seconds if self.seconds > 0 else float("inf")
 
+    @property
+    def frames_per_cpu_s(self) -> float:
+        """Frames per second of CPU time (per core when OpenCV runs on one thread)."""
+        return self.tracks.n_frames / self.cpu_seconds if self.cpu_seconds > 0 else float("inf")
+
     def to_dict(self) -> dict:
         out = self.tracks.to_dict()
         out["status"] = [[STATUS_NAMES[c] for c in row] for row in self.status]
-        out["tracker"] = {"method": "humanimation.track (pyramidal LK + forward-backward + NCC + skeleton checks)",
+        out["tracker"] = {"method": "humanimation.track (pyramidal LK + forward-backward + NCC + skeleton checks + short skeleton prediction)",
                           "flow_scale": self.flow_scale}
         return out
 
@@ -160,7 +170,7 @@ def track(frames, annotations: Annotations, *, n_frames: int, image_size: tuple[
     fwd = TrackingPass(opts.passes)
     segment: list[np.ndarray] = []   # working images since the last keyframe, kept for the backward pass
     seg_start = 0
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     count = 0
     with tqdm(total=n_frames, desc="tracking", unit="frame", disable=not progress, leave=False) as bar:
         for t, frame in enumerate(frames):
@@ -194,11 +204,11 @@ def track(frames, annotations: Annotations, *, n_frames: int, image_size: tuple[
             bar.update(1)
     if count < n_frames:
         raise InputError(f"the video gave {count} frames, {n_frames} expected")
-    seconds = time.perf_counter() - t0
+    seconds, cpu_seconds = time.perf_counter() - t0, time.process_time() - c0
     uv_px = from_work(uv, scale)
     conf[~np.all(np.isfinite(uv_px), axis=-1)] = 0.0
     tracks = Tracks(uv_px, tuple(image_size), float(fps), np.clip(conf, 0, 1))
-    return TrackResult(tracks, status, scale, seconds)
+    return TrackResult(tracks, status, scale, seconds, cpu_seconds)
 
 
 def _backward(segment, seg_start, uvk_w, uv, conf, status, opts: TrackOptions, scale: float) -> None:
