@@ -3,6 +3,7 @@
 Run from the project root::
 
     python benchmarks/track.py [--data ../shared/data/video/pose2sim_single] [--frames 100]
+                               [--predict-frames K] [--no-background-check]
 
 For each camera: a first-frame annotation is built from the OpenPose
 BODY_25B reference at frame 0 (humanimation.track.reference), the 16 joints
@@ -30,6 +31,7 @@ import sys
 import tarfile
 import tempfile
 import time
+from dataclasses import replace
 from pathlib import Path
 
 import cv2
@@ -43,7 +45,7 @@ from humanimation.io.annotations import Annotations, annotations_from_points, sa
 from humanimation.io.tracks import Tracks  # noqa: E402
 from humanimation.skeleton import JOINT_NAMES  # noqa: E402
 from humanimation.metrics import procrustes_mpjpe_mm, root_relative_mpjpe_mm  # noqa: E402
-from humanimation.track import longest_runs, track, track_plain_lk  # noqa: E402
+from humanimation.track import PassSettings, TrackOptions, longest_runs, track, track_plain_lk  # noqa: E402
 from humanimation.track.reference import LIMB_INDEX, LIMB_JOINTS, joints_from_body25b, joints_from_named  # noqa: E402
 from humanimation.video import open_video  # noqa: E402
 
@@ -104,7 +106,7 @@ def stature_m(trc: dict[str, np.ndarray]) -> float:
     return float(np.linalg.norm(trc["Head"][0] - heels) + 0.03)
 
 
-def run_camera(cam: str, data: Path, n_frames: int, tmp: Path, keyframe_every=()) -> dict:
+def run_camera(cam: str, data: Path, n_frames: int, tmp: Path, keyframe_every=(), options=None) -> dict:
     video_path = data / f"{cam}.mp4"
     ref = joints_from_body25b(load_ref2d(data / "ref2d_openpose_body25b_cam01_cam02.tar.gz", cam, tmp))
     source = open_video(video_path)
@@ -113,10 +115,11 @@ def run_camera(cam: str, data: Path, n_frames: int, tmp: Path, keyframe_every=()
     frames = list(source.frames(0, n, gray=True))
 
     cv2.setNumThreads(1)
-    ours = track(frames, ann, n_frames=n, image_size=source.image_size, fps=source.fps, progress=False)
+    ours = track(frames, ann, n_frames=n, image_size=source.image_size, fps=source.fps, progress=False,
+                 options=options)
     t0 = time.perf_counter()
     track(source.frames(0, n, gray=True), ann, n_frames=n, image_size=source.image_size, fps=source.fps,
-          progress=False)
+          progress=False, options=options)
     end_to_end = n / (time.perf_counter() - t0)
     c0 = time.process_time()
     plain, _ = track_plain_lk(frames, ann, n_frames=n, image_size=source.image_size, fps=source.fps)
@@ -137,7 +140,7 @@ def run_camera(cam: str, data: Path, n_frames: int, tmp: Path, keyframe_every=()
         kf = {t: {name: (float(ref[t, j, 0]), float(ref[t, j, 1])) for j, name in enumerate(JOINT_NAMES)}
               for t in range(0, n, every) if np.all(np.isfinite(ref[t]))}
         r = track(frames, Annotations(source.image_size, kf), n_frames=n, image_size=source.image_size,
-                  fps=source.fps, progress=False)
+                  fps=source.fps, progress=False, options=options)
         result["keyframed"][every] = pixel_errors(r.tracks.uv, ref[:n], keyframes=sorted(kf))
         result["keyframed"][every]["n_keyframes"] = len(kf)
         result["tracks"][f"kf{every}"] = r.tracks
@@ -176,7 +179,7 @@ def run_3d(result: dict, data: Path) -> dict | None:
 SYNTHETIC_CLIPS = (("cmu_02_01_walk.bvh", 30.0), ("cmu_05_06_dance.bvh", 30.0))
 
 
-def run_synthetic(n_frames: int) -> None:
+def run_synthetic(n_frames: int, options=None) -> None:
     """The tracker on rendered bodies driven by mocap, with exact ground truth."""
     from humanimation.mocap.synthetic import load_clip, shared_data_dir, synthesize
     from humanimation.track.synthetic import render_body_video
@@ -189,7 +192,7 @@ def run_synthetic(n_frames: int) -> None:
         gray = [cv2.cvtColor(f, cv2.COLOR_RGB2GRAY) for f in vid.frames]
         ann = annotations_from_points(vid.uv_px[0], (960, 720))
         cv2.setNumThreads(1)
-        ours = track(gray, ann, n_frames=n, image_size=(960, 720), fps=fps, progress=False)
+        ours = track(gray, ann, n_frames=n, image_size=(960, 720), fps=fps, progress=False, options=options)
         plain, plain_s = track_plain_lk(gray, ann, n_frames=n, image_size=(960, 720), fps=fps)
         cv2.setNumThreads(-1)
         print(f"\n== synthetic {name} (yaw {yaw:g} deg, {n} frames at {fps:g} fps, 960x720, "
@@ -219,9 +222,21 @@ def main(argv=None) -> int:
                     help="only write the frame-0 annotation of the first camera to PATH (the demo's file)")
     ap.add_argument("--synthetic-frames", type=int, default=150,
                     help="frames of each synthetic clip (0 to skip the synthetic part)")
+    ap.add_argument("--predict-frames", type=int, metavar="K",
+                    help="PassSettings.predict_frames (default: the library's default)")
+    ap.add_argument("--no-background-check", action="store_true",
+                    help="turn off the check for points that slid onto the static background")
     args = ap.parse_args(argv)
+    passes = PassSettings()
+    if args.predict_frames is not None:
+        passes = replace(passes, predict_frames=args.predict_frames)
+    if args.no_background_check:
+        passes = replace(passes, background=replace(passes.background, enabled=False))
+    options = TrackOptions(passes=passes)
+    print(f"tracker settings: predict_frames={passes.predict_frames}, background check "
+          f"{'on' if passes.background.enabled else 'off'}")
     if args.synthetic_frames:
-        run_synthetic(args.synthetic_frames)
+        run_synthetic(args.synthetic_frames, options)
     with tempfile.TemporaryDirectory() as tmp:
         if args.write_annotation:
             cam = args.cams[0]
@@ -231,7 +246,7 @@ def main(argv=None) -> int:
             print(f"wrote {args.write_annotation}")
             return 0
         for cam in args.cams:
-            r = run_camera(cam, args.data, args.frames, Path(tmp), args.keyframe_every)
+            r = run_camera(cam, args.data, args.frames, Path(tmp), args.keyframe_every, options)
             print(f"\n== {cam}: {r['n']} frames, {r['source'].image_size[0]}x{r['source'].image_size[1]} px ==")
             print(f"{'':28s}{'ours':>12s}{'plain LK':>12s}")
             for key, label in (("median_px", "median error (px)"), ("p90_px", "p90 error (px)"),

@@ -16,6 +16,7 @@ import numpy as np
 
 from ..skeleton import NUM_JOINTS, PARENTS
 from .appearance import TemplateBank, search
+from .background import BackgroundSettings, background_scores, on_background
 from .constraints import SkeletonLimits, body_size_px, bone_lengths, check_step
 from .flow import FlowSettings, lk_forward_backward
 
@@ -30,6 +31,7 @@ STATUS_NAMES: tuple[str, ...] = (
     "lost_jump",        # it moved implausibly far in one frame
     "lost_bone",        # a bone to it changed length implausibly
     "lost_edge",        # it left the image
+    "lost_background",  # it slid onto the static background (looks like the background model there)
     "hidden_by_user",   # a keyframe marked it as not visible
     "lost",             # still lost since an earlier frame
 )
@@ -71,6 +73,8 @@ class PassSettings:
         falling linearly to 0 over ``predict_frames``
     reach : a predicted joint stays within this factor of its keyframe bone
         length from its parent
+    background : when a tracked point counts as lying on the static
+        background (used when the pass has a background model)
     """
 
     flow: FlowSettings = field(default_factory=FlowSettings)
@@ -86,12 +90,19 @@ class PassSettings:
     predict_frames: int = 10
     predict_conf: float = 0.2
     reach: float = 1.2
+    background: BackgroundSettings = field(default_factory=BackgroundSettings)
 
 
 class TrackingPass:
-    """State of one pass; see the module docstring."""
+    """State of one pass; see the module docstring.
 
-    def __init__(self, settings: PassSettings):
+    ``background`` is the static background model, (H, W) uint8 at working
+    scale (:func:`~.background.median_background`), or None: no background check.
+    After each step, ``bg_score`` and ``key_score`` (shape (16,), NaN where
+    not computed) hold the scores of :func:`~.background.background_scores`.
+    """
+
+    def __init__(self, settings: PassSettings, background: np.ndarray | None = None):
         self.s = settings
         self.uv = np.full((NUM_JOINTS, 2), np.nan)
         self.alive = np.zeros(NUM_JOINTS, bool)
@@ -103,6 +114,17 @@ class TrackingPass:
         self.img = None
         self.lost_frames = np.zeros(NUM_JOINTS, int)
         self.predicted = np.zeros(NUM_JOINTS, bool)
+        self.background = background if settings.background.enabled else None
+        self.bg_score = np.full(NUM_JOINTS, np.nan)
+        self.key_score = np.full(NUM_JOINTS, np.nan)
+
+    def _on_background(self, j: int, img: np.ndarray, uv: np.ndarray) -> bool:
+        """Whether joint ``j`` at ``uv`` (working px) looks like the background model there; records the scores."""
+        if self.background is None or self.templates.key[j] is None:
+            return False
+        self.bg_score[j], self.key_score[j] = background_scores(img, self.background, uv, self.templates.key[j],
+                                                                   self.s.patch_px)
+        return on_background(self.bg_score[j], self.key_score[j], self.s.background)
 
     def start(self, img: np.ndarray, uv_key: np.ndarray, hidden: np.ndarray | None = None) -> None:
         """Begin on keyframe image ``img`` (H, W) uint8 with joints ``uv_key`` (16, 2) (NaN: not tracked)."""
@@ -161,6 +183,8 @@ class TrackingPass:
         status = np.full(NUM_JOINTS, STATUS["lost"], dtype=np.int16)
         status[self.hidden] = STATUS["hidden_by_user"]
         conf = np.zeros(NUM_JOINTS)
+        self.bg_score[:] = np.nan
+        self.key_score[:] = np.nan
         uv_prev = self.uv.copy()
         was_alive = self.alive.copy()
 
@@ -186,6 +210,9 @@ class TrackingPass:
                 score[j] = np.nan if np.isnan(key) and np.isnan(recent) else np.nanmax([key, recent])
                 if np.isfinite(score[j]) and score[j] < s.ncc_min:
                     status[j] = STATUS["lost_appearance"] if was_alive[j] else STATUS["lost"]
+                elif self._on_background(j, img, p1[k]):
+                    # 2b. Slid onto the still background: flow and templates agree, the body is not there.
+                    status[j] = STATUS["lost_background"] if was_alive[j] else STATUS["lost"]
                 else:
                     status[j] = STATUS["tracked"] if was_alive[j] else STATUS["recovered"]
         alive = np.isin(status, (STATUS["tracked"], STATUS["recovered"]))
@@ -227,7 +254,7 @@ class TrackingPass:
                 continue
             radius = max(int(round(s.recover_frac * self.body_px)), s.flow.win_px)
             found, best = search(img, self.templates.key[j], self.uv[j], radius)
-            if np.isfinite(best) and best >= s.recover_ncc:
+            if np.isfinite(best) and best >= s.recover_ncc and not self._on_background(j, img, found):
                 self.uv[j] = found
                 alive[j] = True
                 status[j] = STATUS["recovered"]

@@ -18,6 +18,7 @@ origin at the centre of the top-left pixel.
 from __future__ import annotations
 
 import time
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 
 import cv2
@@ -29,6 +30,7 @@ from ..io.annotations import Annotations
 from ..io.jsonio import write_json_atomic
 from ..io.tracks import Tracks
 from ..skeleton import NUM_JOINTS
+from .background import median_background, sample_indices
 from .constraints import body_size_px, bone_lengths
 from .passes import LOST_CODES, STATUS, STATUS_NAMES, PassSettings, TrackingPass
 
@@ -85,7 +87,7 @@ class TrackResult:
     def to_dict(self) -> dict:
         out = self.tracks.to_dict()
         out["status"] = [[STATUS_NAMES[c] for c in row] for row in self.status]
-        out["tracker"] = {"method": "humanimation.track (pyramidal LK + forward-backward + NCC + skeleton checks + short skeleton prediction)",
+        out["tracker"] = {"method": "humanimation.track (pyramidal LK + forward-backward + NCC + background check + skeleton checks + short skeleton prediction)",
                           "flow_scale": self.flow_scale}
         return out
 
@@ -134,21 +136,35 @@ def _work_image(frame: np.ndarray, scale: float) -> np.ndarray:
     return cv2.resize(gray, (int(round(w * scale)), int(round(h * scale))), interpolation=cv2.INTER_AREA)
 
 
+def background_model(frame_at: Callable[[int], np.ndarray], n_frames: int, scale: float) -> np.ndarray:
+    """Static background at working scale: the median of evenly spaced frames.
+
+    ``frame_at(t)`` returns frame t, (H, W) uint8 grey or (H, W, 3) uint8 RGB;
+    the result is (H * scale, W * scale) uint8 (:mod:`.background`).
+    """
+    return median_background([_work_image(frame_at(int(t)), scale) for t in sample_indices(n_frames)])
+
+
 def track(frames, annotations: Annotations, *, n_frames: int, image_size: tuple[int, int], fps: float,
-          options: TrackOptions | None = None, progress: bool = True) -> TrackResult:
+          options: TrackOptions | None = None, progress: bool = True,
+          background: np.ndarray | None = None) -> TrackResult:
     """Track the annotated joints through a sequence of frames.
 
     Parameters
     ----------
     frames : iterable of images, each (H, W) uint8 grey or (H, W, 3) uint8
         RGB, frames 0, 1, ... in order (for example
-        ``FrameSource.frames(gray=True)``)
+        ``FrameSource.frames(gray=True)``); when it is a sequence (a list),
+        the background model is built from it
     annotations : keyframes; frame 0 places all 16 joints
     n_frames : number of frames to track (the iterable may be longer)
     image_size : (W, H) pixels of the frames
     fps : frames per second, stored in the tracks
     options : :class:`TrackOptions`
     progress : show a tqdm progress bar
+    background : static background model, working scale, (H, W) uint8
+        (:func:`background_model`); None: built from ``frames`` if it is a
+        sequence, else no background check
 
     Returns
     -------
@@ -171,6 +187,9 @@ def track(frames, annotations: Annotations, *, n_frames: int, image_size: tuple[
     segment: list[np.ndarray] = []   # working images since the last keyframe, kept for the backward pass
     seg_start = 0
     t0, c0 = time.perf_counter(), time.process_time()
+    if background is None and opts.passes.background.enabled and isinstance(frames, Sequence) and len(frames):
+        background = background_model(frames.__getitem__, min(n_frames, len(frames)), scale)
+    fwd.background = background if opts.passes.background.enabled else None
     count = 0
     with tqdm(total=n_frames, desc="tracking", unit="frame", disable=not progress, leave=False) as bar:
         for t, frame in enumerate(frames):
@@ -191,7 +210,7 @@ def track(frames, annotations: Annotations, *, n_frames: int, image_size: tuple[
                 uvk, named = annotations.points(t)
                 uvk_w = to_work(uvk, scale)
                 segment.append(img)
-                _backward(segment, seg_start, uvk_w, uv, conf, status, opts, scale)
+                _backward(segment, seg_start, uvk_w, uv, conf, status, opts, scale, fwd.background)
                 fwd.correct(img, uvk_w, named)
                 placed = named & np.isfinite(uvk[:, 0])
                 hidden = named & ~placed
@@ -211,12 +230,13 @@ def track(frames, annotations: Annotations, *, n_frames: int, image_size: tuple[
     return TrackResult(tracks, status, scale, seconds, cpu_seconds)
 
 
-def _backward(segment, seg_start, uvk_w, uv, conf, status, opts: TrackOptions, scale: float) -> None:
+def _backward(segment, seg_start, uvk_w, uv, conf, status, opts: TrackOptions, scale: float,
+              background: np.ndarray | None) -> None:
     """Track from the keyframe at the end of ``segment`` back to its start; blend into uv/conf/status."""
     t_end = seg_start + len(segment) - 1
     if not np.isfinite(uvk_w[:, 0]).any() or len(segment) < 3:
         return
-    bw = TrackingPass(opts.passes)
+    bw = TrackingPass(opts.passes, background)
     # The backward pass knows the whole skeleton at the keyframe (user points,
     # forward results elsewhere) for its constraints, but only re-tracks the
     # joints the user placed there.
@@ -260,9 +280,16 @@ def track_source(source, annotations: Annotations, *, options: TrackOptions | No
     if annotations.frames[-1] >= source.n_frames:
         raise InputError(f"{source.info.path}: keyframe {annotations.frames[-1]} is past the video's "
                          f"last frame {source.n_frames - 1}")
+    opts = options or TrackOptions()
+    background = None
+    if opts.passes.background.enabled:
+        scale = opts.flow_scale or auto_flow_scale(source.image_size)
+        if not (0 < scale <= 1):
+            raise InputError(f"flow scale must be in (0, 1], got {scale}")
+        background = background_model(lambda t: source.frame(t, gray=True), n, scale)
     return track(source.frames(0, n, gray=True), annotations, n_frames=n, image_size=source.image_size,
-                 fps=source.fps, options=options, progress=progress)
+                 fps=source.fps, options=opts, progress=progress, background=background)
 
 
-__all__ = ["track", "track_source", "TrackOptions", "TrackResult", "save_track_result", "longest_runs",
+__all__ = ["track", "track_source", "TrackOptions", "TrackResult", "save_track_result", "longest_runs", "background_model",
            "LOST_CODES", "STATUS_NAMES"]
