@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+from dataclasses import replace
 
 import av
 import cv2
@@ -407,3 +408,88 @@ def test_tracker_on_synthetic_mocap_walk():
     seen = np.isfinite(d) & vid.visible
     assert seen[1:].mean() > 0.8
     assert np.median(d[seen]) < 1.5 and np.percentile(d[seen], 90) < 4
+
+
+# ---- points that slid onto the static background -------------------------------------------------
+
+def _sliding_body(n=30, planted=("left_knee", "left_ankle")):
+    """Grey frames of the standing pose moving 3 px per frame to the right over a static background,
+    except the ``planted`` joints, which stay put (a foot on the floor); joints (n, 16, 2) pixels."""
+    from humanimation.track.synthetic import render_body_video
+    uv0, z = _standing_pose()
+    shift = np.stack([3.0 * np.arange(n) - 40, np.zeros(n)], -1)
+    uv = uv0[None] + shift[:, None]
+    for name in planted:
+        uv[:, JOINT_INDEX[name]] = uv[0, JOINT_INDEX[name]]
+    vid = render_body_video(uv, np.broadcast_to(z, (n, 16)).copy(), 500.0, (320, 240), rng=1)
+    return [cv2.cvtColor(f, cv2.COLOR_RGB2GRAY) for f in vid.frames], uv
+
+
+def _background_pass(frames, uv, background, t_stop):
+    from humanimation.track.passes import TrackingPass
+    tp = TrackingPass(PassSettings(), background)
+    tp.start(frames[0], uv[0])
+    for t in range(1, t_stop):
+        tp.step(frames[t])
+    return tp
+
+
+def test_median_background_and_its_errors():
+    from humanimation.track.background import median_background, sample_indices
+    assert sample_indices(100).tolist()[:3] == [0, 4, 8] and sample_indices(100)[-1] == 99
+    assert sample_indices(3).tolist() == [0, 1, 2] and sample_indices(0).size == 0
+    imgs = [np.full((4, 5), v, np.uint8) for v in (10, 200, 20)]
+    bg = median_background(imgs)
+    assert bg.dtype == np.uint8 and bg.shape == (4, 5) and (bg == 20).all()
+    with pytest.raises(ValueError, match="at least one image"):
+        median_background([])
+    with pytest.raises(ValueError, match=r"one shape \(H, W\)"):
+        median_background([np.zeros((4, 5), np.uint8), np.zeros((4, 6), np.uint8)])
+
+
+def test_point_slid_onto_the_background_is_flagged_and_body_points_are_not():
+    from humanimation.track.background import median_background
+    frames, uv = _sliding_body()
+    background = median_background(frames[::2])
+    tp = _background_pass(frames, uv, background, 20)
+    lw, le = JOINT_INDEX["left_wrist"], JOINT_INDEX["left_elbow"]
+    # The wrist has slid off the arm onto the background beside it, its recent template following it
+    # (as a slide does): Lucas-Kanade and the appearance check are both content.
+    off_body = tp.uv[le] + (40.0, 0.0)
+    tp.uv[lw] = off_body
+    tp.templates.update_recent(lw, frames[19], off_body)
+    _, conf, status = tp.step(frames[20])
+    assert status[lw] == STATUS["lost_background"] and conf[lw] < 0.2
+    body = [j for j in range(16) if j != lw]
+    assert not (status[body] == STATUS["lost_background"]).any()       # points on the body are not flagged
+    assert tp.bg_score[lw] > 0.98 and tp.key_score[lw] < 0.5
+    # Without a background model the same slide passes every check: the new check is what catches it.
+    tp = _background_pass(frames, uv, None, 20)
+    tp.uv[lw] = off_body
+    tp.templates.update_recent(lw, frames[19], off_body)
+    _, _, status_off = tp.step(frames[20])
+    assert status_off[lw] == STATUS["tracked"]
+    assert np.array_equal(status_off[body], status[body])
+
+
+def test_planted_foot_in_the_background_model_is_not_flagged():
+    from humanimation.track.background import median_background
+    frames, uv = _sliding_body()
+    background = median_background(frames[::2])          # the still shank is part of the model
+    tp = _background_pass(frames, uv, background, len(frames))
+    la = JOINT_INDEX["left_ankle"]
+    assert tp.alive[la] and np.linalg.norm(tp.uv[la] - uv[-1, la]) < 1.0
+    assert tp.bg_score[la] > 0.98                          # it looks like the model there ...
+    assert tp.key_score[la] > tp.bg_score[la] - 0.1        # ... but no less like its own keyframe template
+
+
+def test_background_check_leaves_a_tracked_body_alone_on_a_whole_clip():
+    frames, uv = _sliding_body()
+    r = run_track(frames, annotations_from_points(uv[0], (320, 240)))
+    r_off = run_track(frames, annotations_from_points(uv[0], (320, 240)),
+                      options=TrackOptions(passes=PassSettings(background=replace(PassSettings().background,
+                                                                                  enabled=False))))
+    # A correctly tracked body is not disturbed by the check.
+    assert not (r.status == STATUS["lost_background"]).any()
+    assert np.array_equal(r.status, r_off.status)
+    assert np.array_equal(r.tracks.uv, r_off.tracks.uv, equal_nan=True)
