@@ -12,7 +12,9 @@ with every choice made over the whole sequence instead of frame by frame.
 4. Then, group by group down the tree (pelvis; each arm; neck and head;
    each leg below the hip), the near/far choices of a group's joints made
    together (every combination enumerated) the same way: joint limits, a
-   soft posture prior, lengthening + smooth acceleration, judged at about
+   soft posture prior, lengthening + smooth acceleration (half of it of the
+   camera-frame path, half of the path relative to the group's parent in
+   the trunk frame: :func:`_motion_state`), judged at about
    CHOICE_RATE_HZ.
 
 Costs are dimensionless: an acceleration is measured against
@@ -28,8 +30,9 @@ import numpy as np
 
 from ..calibrate.p3p import key_triangle_poses
 from ..camera import Camera
-from ..skeleton import EXPANSION_ORDER, JOINT_NAMES, KEY_JOINTS, NUM_JOINTS, Skeleton
+from ..skeleton import EXPANSION_ORDER, JOINT_NAMES, KEY_JOINTS, NUM_JOINTS, PARENTS, Skeleton
 from .expand import candidates_for, posture_costs
+from .limits import body_frame
 from .viterbi import viterbi2
 
 ACCEL_SCALE_M_S2 = 20.0
@@ -81,6 +84,32 @@ def _coarse_to_fine(Xs, Us, w_acc, fps):
     out = np.argmin(dist, axis=2)
     out[:, idx] = coarse
     return out
+
+
+#: Share of the acceleration cost on the camera-frame path of a group's
+#: joints; the rest is on their path relative to the group's parent, in the
+#: trunk frame.
+CAMERA_PATH_SHARE = 0.5
+
+
+def _motion_state(cand, X, parent):
+    """What the dynamic programming measures accelerations of.
+
+    cand : (N, C, G, 3) metres, camera frame: a group's candidates;
+    X : (N, 16, 3) with the key triangle and ``parent`` placed.
+    Returns (N, C, 6 G): the camera-frame positions and the positions
+    relative to the parent in the trunk frame (:func:`.limits.body_frame`),
+    weighted so that squared distances split the cost CAMERA_PATH_SHARE :
+    1 - CAMERA_PATH_SHARE.  A mirrored limb is about as smooth as the true
+    one in the camera frame; relative to a trunk that turns or jitters, it
+    is not, and the parent's own jitter drops out.
+    """
+    N, C, G, _ = cand.shape
+    key = list(KEY_JOINTS)
+    R = np.stack(body_frame(X[:, key[0]], X[:, key[1]], X[:, key[2]]), axis=-1)   # (N, 3, 3): columns r, u, f
+    rel = np.einsum("nij,ncgi->ncgj", R, cand - X[:, None, None, parent])
+    return np.concatenate([np.sqrt(CAMERA_PATH_SHARE) * cand.reshape(N, C, 3 * G),
+                           np.sqrt(1.0 - CAMERA_PATH_SHARE) * rel.reshape(N, C, 3 * G)], axis=-1)
 
 
 def _group_candidates(group, rays, X, L, w_acc):
@@ -169,13 +198,13 @@ def lift_global(uv: np.ndarray, camera: Camera, skeleton: Skeleton, *, fps: floa
     for level in GROUP_LEVELS:
         per_group = [_group_candidates(g, rays, X, L, w_acc) for g in level]
         K = max(c.shape[1] for c, _, _ in per_group)
-        D = max(c.shape[2] * 3 for c, _, _ in per_group)
+        D = max(c.shape[2] * 6 for c, _, _ in per_group)
         Xs = np.full((len(level), N, K, D), np.nan)
         Us = np.full((len(level), N, K), np.inf)
         for b, (g, (cand, unary, combos)) in enumerate(zip(level, per_group)):
             C, G = cand.shape[1], cand.shape[2]
-            Xs[b, :, :C, :3 * G] = cand.reshape(N, C, 3 * G)
-            Xs[b, :, :C, 3 * G:] = 0.0
+            Xs[b, :, :C, :6 * G] = _motion_state(cand, X, PARENTS[g[0]])
+            Xs[b, :, :C, 6 * G:] = 0.0
             Us[b, :, :C] = unary
             Us[b, :, C:] = np.inf
             for (t, jj), c in overrides.items():
