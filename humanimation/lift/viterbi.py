@@ -69,9 +69,18 @@ def viterbi2(X: np.ndarray, unary: np.ndarray, *, w_acc: float, w_vel: float = 0
     V = w_vel * np.einsum("btijd,btijd->btij", diff1, diff1) * live1[..., None, None]
     # A[b, t, h, i, j]: acceleration cost for X[t, h], X[t+1, i], X[t+2, j].
     if N >= 3:
-        acc = Xz[:, 2:, None, None] - 2 * Xz[:, 1:-1, None, :, None] + Xz[:, :-2, :, None, None]
+        # |x2 - 2 x1 + x0|^2 from per-frame norms and Gram matrices of consecutive
+        # frames (no (K, K, K, D) temporary); positions centred first so the
+        # expansion does not lose precision
+        Xc = Xz - Xz.reshape(B, -1, Xz.shape[-1]).mean(axis=1)[:, None, None, :]
+        sq = np.einsum("btkd,btkd->btk", Xc, Xc)
+        g12 = np.einsum("btid,btjd->btij", Xc[:, 1:-1], Xc[:, 2:])
+        g02 = np.einsum("bthd,btjd->bthj", Xc[:, :-2], Xc[:, 2:])
+        g01 = np.einsum("bthd,btid->bthi", Xc[:, :-2], Xc[:, 1:-1])
+        acc2 = (sq[:, :-2, :, None, None] + 4 * sq[:, 1:-1, None, :, None] + sq[:, 2:, None, None, :]
+                - 4 * g12[:, :, None, :, :] + 2 * g02[:, :, :, None, :] - 4 * g01[:, :, :, :, None])
         live2 = ~(empty[:, 2:] | empty[:, 1:-1] | empty[:, :-2])
-        A = w_acc * np.einsum("bthijd,bthijd->bthij", acc, acc) * live2[..., None, None, None]
+        A = w_acc * np.maximum(acc2, 0.0) * live2[..., None, None, None]
         # Fold the velocity and unary terms of frame t into A once, outside the loop.
         A += (V[:, 1:] + U[:, 2:, None, :])[:, :, None, :, :]
         A = np.ascontiguousarray(A.transpose(1, 0, 2, 3, 4))             # (N-2, B, h, i, j)
