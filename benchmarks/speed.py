@@ -3,7 +3,8 @@
 The CMU walk is played forwards and backwards until it is long enough,
 seen at yaw 60 with 2 px of noise, and each method reconstructs 100, 1000
 and 10 000 frames.  Printed: CPU seconds (process time, so other load on
-the machine matters less) and frames per CPU second.
+the machine matters less) and frames per CPU second, start-up excluded (each
+method first runs once on 50 frames).
 
     python benchmarks/speed.py [--methods seed,global,sequence] [--lengths 100,1000,10000]
 """
@@ -33,6 +34,10 @@ def main(argv=None):
     loop = np.concatenate([X, X[::-1]])
     long = np.concatenate([loop] * (max(lengths) // len(loop) + 1))
     print(f"{'method':<10} {'frames':>7} {'cpu_s':>8} {'frames/cpu_s':>13}")
+    # start-up excluded: one short run of each method first (imports, first-call set-up)
+    warm = synthesize(long[:50], fps, yaw_deg=60, noise_px=2.0, rng=1)
+    for m in args.methods.split(","):
+        reconstruct(warm.tracks, camera=warm.camera, skeleton=warm.skeleton, method=m)
     for m in args.methods.split(","):
         for n in lengths:
             case = synthesize(long[:n], fps, yaw_deg=60, noise_px=2.0, rng=0)
