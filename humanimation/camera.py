@@ -20,8 +20,14 @@ from scipy.spatial.transform import Rotation
 from .errors import InputError
 
 #: Focal length assumed when no camera is given, as a multiple of the
-#: larger image side (COLMAP's default prior; about 45 degrees across the long side).
-DEFAULT_FOCAL_FACTOR = 1.2
+#: larger image side: about 61 degrees across the long side, the middle of
+#: the cameras people film people with (phone main cameras, 26-28 mm
+#: equivalent: 0.72-0.78; the shared Pose2Sim calibration: 0.875; webcams
+#: and camcorders 0.8-1.0).  COLMAP's 1.2 (a start value for
+#: self-calibration, 45 degrees) put subjects filmed with such cameras 1.5 x
+#: too far: camera-frame error 1.7 m against 0.26 m on the benchmark without a
+#: camera file (root-relative error unchanged).
+DEFAULT_FOCAL_FACTOR = 0.85
 
 
 @dataclass(frozen=True)

@@ -54,7 +54,7 @@ def test_missing_pixels_stay_missing():
 
 def test_default_camera():
     cam = Camera.default((1280, 720))
-    assert cam.focal_px == pytest.approx(1.2 * 1280)
+    assert cam.focal_px == pytest.approx(0.85 * 1280)
     np.testing.assert_allclose(cam.K[:2, 2], [639.5, 359.5])
 
 

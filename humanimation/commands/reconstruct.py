@@ -16,7 +16,7 @@ def register(sub):
         epilog="Example:\n  humanimation reconstruct tracks.json --height-m 1.75 --camera camera.json -o motion.json",
         formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("tracks", help="tracks file (humanimation/tracks@1) or 2D keypoints from another tool")
-    p.add_argument("--camera", help="camera file (K, image_size, dist); default: focal 1.2 x the larger image side")
+    p.add_argument("--camera", help="camera file (K, image_size, dist); default: focal 0.85 x the larger image side")
     g = p.add_mutually_exclusive_group(required=True)
     g.add_argument("--skeleton", help="skeleton file with the person's bone lengths (humanimation/skeleton@1)")
     g.add_argument("--height-m", type=float, help="the person's standing height in metres (default proportions)")

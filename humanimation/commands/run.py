@@ -23,7 +23,7 @@ def register(sub):
         formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("video", help="video file (mp4, avi, mov, mkv, webm) or folder of images")
     p.add_argument("--annotations", required=True, help="annotations file (humanimation/annotations@1)")
-    p.add_argument("--camera", help="camera file (K, image_size, dist); default: focal 1.2 x the larger image side")
+    p.add_argument("--camera", help="camera file (K, image_size, dist); default: focal 0.85 x the larger image side")
     g = p.add_mutually_exclusive_group()
     g.add_argument("--height-m", type=float, help=f"the person's standing height in metres (default {DEFAULT_HEIGHT_M})")
     g.add_argument("--skeleton", help="skeleton file with the person's bone lengths (humanimation/skeleton@1)")
