@@ -38,7 +38,7 @@ def _method_parameters(method: str) -> dict:
 
 def reconstruct(tracks: Tracks, *, camera: Camera | None = None, skeleton: Skeleton | None = None,
                 height_m: float | None = None, method: str = "default", frames=None,
-                overrides: dict | None = None, butterworth_hz: float | None = None) -> Motion:
+                overrides: dict | None = None, butterworth_hz: float | None = None, progress=None) -> Motion:
     """3D joints of every frame from 2D tracks.
 
     Parameters
@@ -52,6 +52,9 @@ def reconstruct(tracks: Tracks, *, camera: Camera | None = None, skeleton: Skele
     butterworth_hz : optional cut-off of a zero-lag Butterworth low-pass applied
         to the 3D result (:func:`humanimation.refine.butterworth.butterworth_lowpass`,
         order 4 per pass, per gap-free segment)
+    progress : optional callable ``(stage, done, total)`` told as the work
+        advances (``sequence``: stage "choices" once, then "fit" per solver
+        iteration, of at most ``total``)
 
     Returns
     -------
@@ -87,7 +90,7 @@ def reconstruct(tracks: Tracks, *, camera: Camera | None = None, skeleton: Skele
         joints, diag, skeleton, camera = lift_sequence(
             uv, camera, skeleton, fps=tracks.fps, confidence=tracks.confidence,
             estimate_focal=camera_note != "given", overrides=overrides,
-            lengths_known=lengths_known)
+            lengths_known=lengths_known, progress=progress)
     if butterworth_hz is not None:
         from .refine.butterworth import butterworth_lowpass
         joints, short = butterworth_lowpass(joints, tracks.fps, cutoff_hz=butterworth_hz)

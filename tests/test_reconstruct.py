@@ -202,3 +202,21 @@ def test_sequence_without_key_triangle_is_an_input_error(walk):
     assert np.isnan(m.joints_cam[:, JOINT_INDEX["left_wrist"]]).all()
     assert np.isfinite(m.joints_cam[:, JOINT_INDEX["right_wrist"]]).all()
     assert "left_wrist" in m.diagnostics["global_choice"]["refinement_skipped"]
+
+
+def test_progress_reports_the_choices_then_each_fit_iteration():
+    from humanimation.progress import ReconstructionBar
+    X, fps = load_clip(shared_data_dir() / "mocap/cmu_02_01_walk.bvh", frames=slice(0, 60))
+    case = synthesize(X, fps, noise_px=1.0, rng=0)
+    seen = []
+    reconstruct(case.tracks, camera=case.camera, skeleton=case.skeleton, method="sequence",
+                progress=lambda *a: seen.append(a))
+    assert seen[0] == ("choices", 1, 1)
+    fits = seen[1:]
+    assert fits and all(s == "fit" and t == 6 for s, _, t in fits)
+    assert [d for _, d, _ in fits] == list(range(1, len(fits) + 1))
+    # the bar takes the same calls and ends full
+    with ReconstructionBar(disable=True) as bar:
+        for a in seen:
+            bar(*a)
+    assert bar.stages == seen and bar._bar.n == bar._bar.total == 7

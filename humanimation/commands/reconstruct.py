@@ -28,6 +28,7 @@ def register(sub):
                    help="also low-pass the 3D joints: zero-lag Butterworth, order 4, this cut-off in Hz (e.g. 6)")
     p.add_argument("-o", "--output", required=True, help="motion file to write (humanimation/motion@1)")
     p.add_argument("--force", action="store_true", help="overwrite an existing output")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=run)
 
 
@@ -36,6 +37,7 @@ def run(args) -> int:
 
     from ..io import load_camera, load_skeleton, save_motion
     from ..lift.overrides import load_overrides
+    from ..progress import ReconstructionBar
     from ..reconstruct import reconstruct
 
     out = Path(args.output)
@@ -48,8 +50,10 @@ def run(args) -> int:
     if args.height_m is not None and not args.height_m > 0:
         raise InputError(f"--height-m must be a positive number of metres, got {args.height_m}")
     overrides = load_overrides(args.overrides) if args.overrides else None
-    motion = reconstruct(tracks, camera=camera, skeleton=skeleton, height_m=args.height_m,
-                         method=args.method, overrides=overrides, butterworth_hz=args.butterworth_hz)
+    with ReconstructionBar(disable=args.quiet) as bar:
+        motion = reconstruct(tracks, camera=camera, skeleton=skeleton, height_m=args.height_m,
+                             method=args.method, overrides=overrides, butterworth_hz=args.butterworth_hz,
+                             progress=bar)
     save_motion(out, motion, force=True)
     d = motion.diagnostics
     print(f"wrote {out}: {motion.n_frames} frames, method {motion.method}, "

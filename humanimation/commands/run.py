@@ -40,6 +40,7 @@ def run_pipeline(video, annotations_path, outdir, *, camera=None, height_m=None,
     """Track, reconstruct and draw; returns {"tracks": path, "motion": path, "sheet": path, ...}."""
     from ..io import save_motion
     from ..io.annotations import load_annotations
+    from ..progress import ReconstructionBar
     from ..reconstruct import reconstruct
     from ..render import render_contact_sheet
     from ..track import TrackOptions, save_track_result, track_source
@@ -59,8 +60,9 @@ def run_pipeline(video, annotations_path, outdir, *, camera=None, height_m=None,
     with open_video(video, fps=fps) as source:
         result = track_source(source, ann, options=TrackOptions(), progress=progress, max_frames=frames)
         paths = {"tracks": save_track_result(out / "tracks.json", result)}
-        motion = reconstruct(result.tracks, camera=camera, skeleton=skeleton, height_m=height_m,
-                             method=method, frames=source)
+        with ReconstructionBar(disable=not progress) as bar:
+            motion = reconstruct(result.tracks, camera=camera, skeleton=skeleton, height_m=height_m,
+                                 method=method, frames=source, progress=bar)
         paths["motion"] = save_motion(out / "motion.json", motion)
         paths["sheet"] = render_contact_sheet(motion, out / "sheet.png", video_frames=source)
     paths["track_result"] = result

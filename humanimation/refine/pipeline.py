@@ -53,10 +53,12 @@ def estimate_noise_px(uv: np.ndarray) -> float:
 def lift_sequence(uv: np.ndarray, camera: Camera, skeleton_prior: Skeleton, *, fps: float,
                   confidence: np.ndarray | None = None, estimate_focal: bool = False,
                   overrides: dict | None = None, sigma_px: float | None = None,
-                  lengths_known: bool = False) -> tuple[np.ndarray, dict, Skeleton, Camera]:
+                  lengths_known: bool = False, progress=None) -> tuple[np.ndarray, dict, Skeleton, Camera]:
     """3D joints by global disambiguation + sequence refinement.
 
     uv : (N, 16, 2) pixels, NaN for missing.
+    progress : optional callable ``(stage, done, total)``: ("choices", 1, 1)
+        after the choices, ("fit", i, max_iter) after each solver iteration.
 
     Returns joints_cam (N, 16, 3) metres; diagnostics (estimated bone lengths
     and focal length, the fit's reprojection error, which joints were inferred
@@ -83,6 +85,8 @@ def lift_sequence(uv: np.ndarray, camera: Camera, skeleton_prior: Skeleton, *, f
     if noise_px > SMOOTH_ABOVE_PX and fps > 2.2 * CHOICE_CUTOFF_HZ:
         uv_choose, _ = butterworth_lowpass(uv_filled, fps, cutoff_hz=CHOICE_CUTOFF_HZ)
     X0, gdiag = lift_global(uv_choose, camera, skeleton_prior, fps=fps, overrides=overrides)
+    if progress is not None:
+        progress("choices", 1, 1)
     X0, _ = interpolate_gaps(X0)
     if not np.isfinite(X0).all():
         # a joint never seen in any frame (or hanging from one) cannot be placed:
@@ -96,7 +100,8 @@ def lift_sequence(uv: np.ndarray, camera: Camera, skeleton_prior: Skeleton, *, f
                     "estimated_focal_px": float(camera.focal_px)}, skeleton_prior, camera
     res = refine_sequence(X0, uv, camera, skeleton_prior, fps=fps, confidence=confidence, sigma_px=sigma_px,
                           estimate_focal=estimate_focal,
-                          length_prior_sigma=KNOWN_LENGTH_SIGMA if lengths_known else LENGTH_PRIOR_SIGMA)
+                          length_prior_sigma=KNOWN_LENGTH_SIGMA if lengths_known else LENGTH_PRIOR_SIGMA,
+                          on_iteration=None if progress is None else (lambda i, n: progress("fit", i, n)))
     X, skeleton, cam = res.joints_cam, res.skeleton, res.camera
     history = [{"round": 0, "solver": res.reason, "evaluations": res.iterations,
                 "reprojection_px": round(res.reprojection_px, 3), "focal_px": round(res.focal_px, 2),

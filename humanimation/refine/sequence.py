@@ -271,7 +271,7 @@ def refine_sequence(joints_init: np.ndarray, uv: np.ndarray, camera: Camera, ske
                     fps: float, confidence: np.ndarray | None = None, sigma_px: float = 2.0,
                     estimate_focal: bool = False, accel_m_s2: float = ACCEL_M_S2,
                     length_prior_sigma: float = LENGTH_PRIOR_SIGMA,
-                    max_iter: int = 6) -> RefineResult:
+                    max_iter: int = 6, on_iteration=None) -> RefineResult:
     """Refine a lifted sequence against its tracks.
 
     Parameters
@@ -283,6 +283,7 @@ def refine_sequence(joints_init: np.ndarray, uv: np.ndarray, camera: Camera, ske
     fps : frames per second
     confidence : (N, 16) in [0, 1] or None
     sigma_px : expected 2D noise, pixels (sets the reprojection weight)
+    on_iteration : optional callable ``(iteration, max_iter)``, called by the solver
     """
     uv = np.asarray(uv, dtype=float)
     N = uv.shape[0]
@@ -313,7 +314,7 @@ def refine_sequence(joints_init: np.ndarray, uv: np.ndarray, camera: Camera, ske
     robust[prob.r_acc:prob.r_len] = True
     sol = solve_banded_lm(lambda x: prob.residuals(x, with_jac=True), x0, local_order=local_order,
                           global_idx=global_idx, block=2 * per_frame, robust_rows=robust,
-                          f_scale=ROBUST_SCALE, max_iter=max_iter)
+                          f_scale=ROBUST_SCALE, max_iter=max_iter, on_iteration=on_iteration)
     X = prob.points(sol.x)[0]
     z, e, g, logf = prob.split(sol.x)
     lengths = {k: float(np.exp(g[BONE_GROUP[b]])) for b, k in enumerate(BONE_KEYS)}

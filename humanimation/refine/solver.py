@@ -122,7 +122,7 @@ def solve_banded_lm(*args, **kwargs) -> SolveResult:
 
 def _solve_banded_lm(fun, x0, *, local_order: np.ndarray, global_idx: np.ndarray, block: int,
                     robust_rows=slice(0, 0), f_scale: float = 1.0, max_iter: int = 30,
-                    rtol: float = 1e-6, lam0: float = 1e-3) -> SolveResult:
+                    rtol: float = 1e-6, lam0: float = 1e-3, on_iteration=None) -> SolveResult:
     """Minimise ``sum rho(r_i(x))`` by Levenberg-Marquardt.
 
     Parameters
@@ -135,6 +135,7 @@ def _solve_banded_lm(fun, x0, *, local_order: np.ndarray, global_idx: np.ndarray
     block : block size of the block-tridiagonal local part (unknowns of
         consecutive frames that residuals couple, e.g. two frames' worth)
     robust_rows : the residuals that get the soft-L1 loss
+    on_iteration : optional callable ``(iteration, max_iter)`` after each iteration
     """
     x = np.array(x0, dtype=float)
     nl, ng = len(local_order), len(global_idx)
@@ -192,6 +193,8 @@ def _solve_banded_lm(fun, x0, *, local_order: np.ndarray, global_idx: np.ndarray
                 improved = True
                 break
             lam *= 4
+        if on_iteration is not None:
+            on_iteration(it, max_iter)
         if not improved:
             reason, success = "no further decrease", True
             break
