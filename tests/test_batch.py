@@ -172,18 +172,36 @@ def test_interrupted_write_leaves_no_finished_looking_file(tmp_path, monkeypatch
     import humanimation.io.jsonio as jsonio
 
     (src,) = write_inputs(tmp_path / "in", n=1)
-    real_dump = jsonio.json.dump
-
-    def dump_then_die(obj, f, **kw):
-        f.write('{"format": "humanimation/motion@1", "joints_cam": [')
-        raise KeyboardInterrupt
-
-    monkeypatch.setattr(jsonio.json, "dump", dump_then_die)
     (job,) = plan_jobs([src], tmp_path / "out")
     (tmp_path / "out").mkdir()
+    real_write = jsonio.os.fdopen
+
+    class HalfWrite:
+        """A file that writes the first part of what it is given, then dies."""
+
+        def __init__(self, f):
+            self.f = f
+
+        def __enter__(self):
+            return self
+
+        def __exit__(self, *exc):
+            self.f.close()
+
+        def write(self, text):
+            self.f.write(text[:len(text) // 2])
+            self.f.flush()
+            raise KeyboardInterrupt
+
+    monkeypatch.setattr(jsonio.os, "fdopen", lambda fd, *a, **k: HalfWrite(real_write(fd, *a, **k)))
     with pytest.raises(KeyboardInterrupt):
         run_job(job, BatchOptions(), fake_reconstruct)
-    monkeypatch.setattr(jsonio.json, "dump", real_dump)
+    monkeypatch.setattr(jsonio.os, "fdopen", real_write)
+    assert list((tmp_path / "out").iterdir()) == []
+    # interrupted at the rename: the written temporary file goes too
+    monkeypatch.setattr(jsonio.os, "replace", lambda *a: (_ for _ in ()).throw(KeyboardInterrupt()))
+    with pytest.raises(KeyboardInterrupt):
+        run_job(job, BatchOptions(), fake_reconstruct)
     assert list((tmp_path / "out").iterdir()) == []
 
 

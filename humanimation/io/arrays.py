@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 import numbers
 
 import numpy as np
@@ -38,9 +39,12 @@ def joint_array(data, dim: int, field: str, path, *, allow_missing_point: bool =
             n = len(frame) if isinstance(frame, list) else type(frame).__name__
             raise InputError(f"{path}: '{field}' frame {t} must list {NUM_JOINTS} joints, got {n}")
         for j, pt in enumerate(frame):
-            where = f"{path}: '{field}' frame {t}, joint {JOINT_NAMES[j]}"
             if pt is None and allow_missing_point:
                 continue
+            if type(pt) is list and len(pt) == dim and all(type(x) is float and math.isfinite(x) for x in pt):
+                out[t, j] = pt          # the common case, checked without building a message
+                continue
+            where = f"{path}: '{field}' frame {t}, joint {JOINT_NAMES[j]}"
             if not isinstance(pt, list) or len(pt) != dim:
                 raise InputError(f"{where}: expected {dim} numbers, got {pt!r}")
             out[t, j] = [_num(x, where) for x in pt]
@@ -56,7 +60,10 @@ def frame_joint_scalars(data, field: str, path, n_frames: int) -> np.ndarray:
         if not isinstance(frame, list) or len(frame) != NUM_JOINTS:
             raise InputError(f"{path}: '{field}' frame {t} must list {NUM_JOINTS} values")
         for j, x in enumerate(frame):
-            out[t, j] = _num(x, f"{path}: '{field}' frame {t}, joint {JOINT_NAMES[j]}")
+            if type(x) is float and math.isfinite(x):
+                out[t, j] = x
+            else:
+                out[t, j] = _num(x, f"{path}: '{field}' frame {t}, joint {JOINT_NAMES[j]}")
     return out
 
 

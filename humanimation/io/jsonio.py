@@ -8,6 +8,8 @@ import os
 import tempfile
 from pathlib import Path
 
+import numpy as np
+
 from ..errors import InputError
 
 
@@ -53,13 +55,17 @@ def check_format(obj: dict, expected: str, path, what: str) -> None:
 
 
 def json_ready(obj):
-    """NaN/inf -> null (JSON has no NaN); numpy scalars -> Python."""
+    """NaN/inf -> null (JSON has no NaN); numpy arrays and scalars -> Python."""
     if isinstance(obj, float):
         return obj if math.isfinite(obj) else None
     if isinstance(obj, dict):
         return {k: json_ready(v) for k, v in obj.items()}
     if isinstance(obj, (list, tuple)):
         return [json_ready(v) for v in obj]
+    if isinstance(obj, np.ndarray) and obj.dtype.kind in "fiub":
+        if obj.dtype.kind == "f":       # in C: NaN/inf -> None, the rest Python floats
+            return np.where(np.isfinite(obj), obj, None).tolist()
+        return obj.tolist()
     if hasattr(obj, "tolist"):
         return json_ready(obj.tolist())
     return obj
@@ -82,7 +88,8 @@ def write_json_atomic(path, obj: dict, *, force: bool = True) -> Path:
     os.chmod(tmp, 0o666 & ~umask)      # mkstemp makes 0600; a result file is as readable as any other
     try:
         with os.fdopen(fd, "w", encoding="utf-8") as f:
-            json.dump(json_ready(obj), f, separators=(",", ":"), allow_nan=False)
+            # dumps, not dump: only the one-shot path uses the C encoder (several times faster)
+            f.write(json.dumps(json_ready(obj), separators=(",", ":"), allow_nan=False))
         os.replace(tmp, p)
     except BaseException:
         if os.path.exists(tmp):
