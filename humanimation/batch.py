@@ -42,10 +42,17 @@ CONNECT_TIMEOUT_S = 10
 #: Dask settings for the local workers :func:`run_batch` starts.  Measured here on 300-frame clips
 #: (benchmarks/batch.py): the workers' statistical profiler and the MALLOC_TRIM_THRESHOLD_=65536
 #: Dask's nanny sets each cost about 10% more CPU per clip than the same work in a plain process.
-#: One BLAS/OpenMP thread per worker process, as Dask's default.
+#: One BLAS/OpenMP thread per worker process, as Dask's default.  The workers' housekeeping
+#: runs less often than Dask's defaults (event-loop tick 20 ms, memory monitor 100 ms, system
+#: monitor 500 ms): on 300 clips that is 7.0-7.7 -> 8.3-8.4 clips/s on 2 workers.  The cost: a
+#: worker notices that it is over its memory limit within 2 s instead of 0.1 s.
 LOCAL_WORKER_CONFIG = {
     "distributed.worker.profile.enabled": False,
     "distributed.nanny.pre-spawn-environ": {"OMP_NUM_THREADS": 1, "MKL_NUM_THREADS": 1, "OPENBLAS_NUM_THREADS": 1},
+    "distributed.admin.tick.interval": "1s",
+    "distributed.admin.tick.limit": "30s",
+    "distributed.worker.memory.monitor-interval": "2s",
+    "distributed.admin.system-monitor.interval": "5s",
 }
 
 
