@@ -92,22 +92,22 @@ def _coarse_to_fine(Xs, Us, w_acc, fps):
 CAMERA_PATH_SHARE = 0.5
 
 
-def _motion_state(cand, X, parent):
+def _motion_state(cand, parent_cam, trunk_axes):
     """What the dynamic programming measures accelerations of.
 
     cand : (N, C, G, 3) metres, camera frame: a group's candidates;
-    X : (N, 16, 3) with the key triangle and ``parent`` placed.
+    parent_cam : (N, 3) metres: the group's parent joint;
+    trunk_axes : (N, 3, 3): columns right, up, forward of the trunk frame
+    (:func:`.limits.body_frame`), camera frame.
     Returns (N, C, 6 G): the camera-frame positions and the positions
-    relative to the parent in the trunk frame (:func:`.limits.body_frame`),
+    relative to the parent in the trunk frame,
     weighted so that squared distances split the cost CAMERA_PATH_SHARE :
     1 - CAMERA_PATH_SHARE.  A mirrored limb is about as smooth as the true
     one in the camera frame; relative to a trunk that turns or jitters, it
     is not, and the parent's own jitter drops out.
     """
     N, C, G, _ = cand.shape
-    key = list(KEY_JOINTS)
-    R = np.stack(body_frame(X[:, key[0]], X[:, key[1]], X[:, key[2]]), axis=-1)   # (N, 3, 3): columns r, u, f
-    rel = np.einsum("nij,ncgi->ncgj", R, cand - X[:, None, None, parent])
+    rel = np.einsum("nij,ncgi->ncgj", trunk_axes, cand - parent_cam[:, None, None])
     return np.concatenate([np.sqrt(CAMERA_PATH_SHARE) * cand.reshape(N, C, 3 * G),
                            np.sqrt(1.0 - CAMERA_PATH_SHARE) * rel.reshape(N, C, 3 * G)], axis=-1)
 
@@ -195,6 +195,7 @@ def lift_global(uv: np.ndarray, camera: Camera, skeleton: Skeleton, *, fps: floa
     # (a parent's choice changes its children's candidates), group level by level.
     overrides = overrides or {}
     decisions = {}
+    trunk_axes = np.stack(body_frame(X[:, key[0]], X[:, key[1]], X[:, key[2]]), axis=-1)
     for level in GROUP_LEVELS:
         per_group = [_group_candidates(g, rays, X, L, w_acc) for g in level]
         K = max(c.shape[1] for c, _, _ in per_group)
@@ -203,7 +204,7 @@ def lift_global(uv: np.ndarray, camera: Camera, skeleton: Skeleton, *, fps: floa
         Us = np.full((len(level), N, K), np.inf)
         for b, (g, (cand, unary, combos)) in enumerate(zip(level, per_group)):
             C, G = cand.shape[1], cand.shape[2]
-            Xs[b, :, :C, :6 * G] = _motion_state(cand, X, PARENTS[g[0]])
+            Xs[b, :, :C, :6 * G] = _motion_state(cand, X[:, PARENTS[g[0]]], trunk_axes)
             Xs[b, :, :C, 6 * G:] = 0.0
             Us[b, :, :C] = unary
             Us[b, :, C:] = np.inf

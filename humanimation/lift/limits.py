@@ -191,9 +191,11 @@ def _knee_hinge_violation(thigh, shank, flex_axis):
 #: lumbar spine (the abdomen joint), about 20 degrees forward of the
 #: abdomen's frontal plane: every shared mocap rig puts them there (median
 #: forward component 0.30-0.46), and it is what tells a pelvis tipped
-#: forward from one tipped back when the body faces the camera.  The cost is (angle to neutral / scale)^2:
-#: a spine, neck or pelvis rarely bends far from its neutral, limbs often do,
-#: so their scales are wide.
+#: forward from one tipped back when the body faces the camera (where the
+#: abdomen is derived on the shoulder-hip line instead, the hips are in its
+#: frontal plane: docs/methods.md measures both).  The cost is
+#: (angle to neutral / scale)^2: a spine, neck or pelvis rarely bends far
+#: from its neutral, limbs often do, so their scales are wide.
 _PRIOR = {
     "neck": ((0.0, 1.0, 0.0), 30.0),
     "head": ((0.0, 1.0, 0.0), 40.0),
