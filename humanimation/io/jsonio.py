@@ -71,6 +71,27 @@ def json_ready(obj):
     return obj
 
 
+def _numpy_default(obj):
+    if hasattr(obj, "tolist"):
+        return json_ready(obj)
+    raise TypeError(f"{type(obj).__name__} is not JSON serialisable")
+
+
+def to_json_text(obj) -> str:
+    """Compact JSON text of ``obj``, NaN/inf as null, numpy converted.
+
+    Data that is already JSON-ready (every ``to_dict`` here) is encoded in
+    one pass by the C encoder (``dumps``, not ``dump``: only the one-shot path
+    uses it); numpy values met on the way are converted as they come; only
+    when a non-finite Python float turns up is the whole object walked by
+    :func:`json_ready` first.
+    """
+    try:
+        return json.dumps(obj, separators=(",", ":"), allow_nan=False, default=_numpy_default)
+    except ValueError:          # a NaN or inf float outside numpy
+        return json.dumps(json_ready(obj), separators=(",", ":"), allow_nan=False)
+
+
 def write_json_atomic(path, obj: dict, *, force: bool = True) -> Path:
     """Write ``obj`` as JSON to a temporary file beside ``path``, then rename.
 
@@ -88,8 +109,7 @@ def write_json_atomic(path, obj: dict, *, force: bool = True) -> Path:
     os.chmod(tmp, 0o666 & ~umask)      # mkstemp makes 0600; a result file is as readable as any other
     try:
         with os.fdopen(fd, "w", encoding="utf-8") as f:
-            # dumps, not dump: only the one-shot path uses the C encoder (several times faster)
-            f.write(json.dumps(json_ready(obj), separators=(",", ":"), allow_nan=False))
+            f.write(to_json_text(obj))
         os.replace(tmp, p)
     except BaseException:
         if os.path.exists(tmp):
