@@ -3,6 +3,9 @@
 from __future__ import annotations
 
 import math
+from pathlib import Path
+
+from .errors import InputError
 
 
 def is_finite_number(x) -> bool:
@@ -14,3 +17,14 @@ def is_finite_number(x) -> bool:
         return math.isfinite(float(x))
     except (OverflowError, TypeError, ValueError):
         return False
+
+
+def existing_file(path, what: str) -> Path:
+    """``path`` as a Path, or an :class:`InputError` "<what> <path> does not exist"
+    / "... is a directory, not a file"."""
+    p = Path(path)
+    if not p.exists():
+        raise InputError(f"{what} {p} does not exist")
+    if p.is_dir():
+        raise InputError(f"{what} {p} is a directory, not a file")
+    return p

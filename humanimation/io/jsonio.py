@@ -10,6 +10,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..checks import existing_file
 from ..errors import InputError
 
 
@@ -26,11 +27,7 @@ def read_json_object(path, what: str) -> dict:
 
 def read_json(path, what: str):
     """The top-level JSON value (object, list, ...) of a file; messages as :func:`read_json_object`."""
-    p = Path(path)
-    if not p.exists():
-        raise InputError(f"{what} {p} does not exist")
-    if p.is_dir():
-        raise InputError(f"{what} {p} is a directory, not a file")
+    p = existing_file(path, what)
     try:
         text = p.read_text(encoding="utf-8")
     except UnicodeDecodeError:

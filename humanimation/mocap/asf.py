@@ -31,6 +31,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..checks import existing_file
 from ..errors import InputError
 from .bvh import _axis_rotation
 
@@ -172,10 +173,7 @@ def _euler(order: str, angles_deg: np.ndarray, value_axes: str) -> np.ndarray:
 
 
 def _read_lines(path: Path, what: str) -> list[str]:
-    if not path.exists():
-        raise InputError(f"{what} {path} does not exist")
-    if path.is_dir():
-        raise InputError(f"{what} {path} is a directory, not a file")
+    existing_file(path, what)
     try:
         return path.read_bytes().decode("latin-1").splitlines()
     except OSError as e:

@@ -25,10 +25,10 @@ the file's (see :mod:`humanimation.mocap.rigs` for metres).
 from __future__ import annotations
 
 from dataclasses import dataclass
-from pathlib import Path
 
 import numpy as np
 
+from ..checks import existing_file
 from ..errors import InputError
 
 _POSITION_AXES = {"Xposition": 0, "Yposition": 1, "Zposition": 2}
@@ -127,11 +127,7 @@ def read_bvh(path) -> BvhClip:
         The file is missing, is not a BVH file, or is malformed; the message
         names the file and line.
     """
-    p = Path(path)
-    if not p.exists():
-        raise InputError(f"BVH file {p} does not exist")
-    if p.is_dir():
-        raise InputError(f"BVH file {p} is a directory, not a file")
+    p = existing_file(path, "BVH file")
     try:
         raw = p.read_bytes()
     except OSError as e:

@@ -17,10 +17,10 @@ saying how to extract one sequence: ``np.savez(out, keypoints=arr)``.
 from __future__ import annotations
 
 import zipfile
-from pathlib import Path
 
 import numpy as np
 
+from ...checks import existing_file
 from ...errors import InputError
 from ._common import RawKeypoints, check_fps, check_image_size
 from .mapping import COCO17, H36M17
@@ -37,11 +37,7 @@ def _scalar(arr, key, path):
 
 def read_h36m(path, *, min_confidence: float = 0.3) -> RawKeypoints:
     """Read a 17-joint npz (module doc).  Returns points (N, 17, 2) pixels."""
-    p = Path(path)
-    if not p.exists():
-        raise InputError(f"keypoint file {p} does not exist")
-    if p.is_dir():
-        raise InputError(f"keypoint file {p} is a directory, not a file")
+    p = existing_file(path, "keypoint file")
     if p.stat().st_size == 0:
         raise InputError(f"npz file {p} is empty")
     try:

@@ -37,6 +37,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ...checks import existing_file
 from ...errors import InputError
 from ._common import RawKeypoints, check_fps, check_image_size, number, pick_person
 from ..jsonio import read_json
@@ -149,11 +150,7 @@ def _landmark_id(value: str, where: str) -> int:
 
 def read_csv_rows(path, what: str) -> list[list[str]]:
     """All rows of a CSV file, with messages naming the file."""
-    p = Path(path)
-    if not p.exists():
-        raise InputError(f"{what} {p} does not exist")
-    if p.is_dir():
-        raise InputError(f"{what} {p} is a directory, not a file")
+    p = existing_file(path, what)
     try:
         with open(p, newline="", encoding="utf-8") as f:
             rows = [r for r in csv.reader(f) if any(c.strip() for c in r)]
