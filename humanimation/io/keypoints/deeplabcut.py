@@ -24,7 +24,6 @@ project's vocabulary (:data:`.mapping.GENERIC_PARTS`) by a table:
 from __future__ import annotations
 
 import json
-import math
 import re
 from pathlib import Path
 
@@ -33,7 +32,7 @@ import numpy as np
 from ...errors import InputError
 from ._common import RawKeypoints, pick_person
 from .mapping import GENERIC, GENERIC_PARTS
-from .mediapipe import read_csv_rows
+from .mediapipe import csv_number, read_csv_rows
 
 #: DeepLabCut's "full_human" model-zoo body parts (DeeperCut/LSP order, where
 #: "1" is the person's right and "2" the left).
@@ -177,16 +176,7 @@ def read_deeplabcut(path, *, bodypart_map=None, min_confidence: float = 0.3) -> 
                 vals = {}
                 for kind, ci in g.items():
                     cell = row[ci].strip() if ci < len(row) else ""
-                    if cell == "" or cell.lower() == "nan":
-                        vals[kind] = math.nan
-                        continue
-                    try:
-                        v = float(cell)
-                    except ValueError:
-                        raise InputError(f"{where}, {kind}: expected a number, got {cell!r}") from None
-                    if not math.isfinite(v):
-                        raise InputError(f"{where}, {kind}: expected a finite number, got {cell!r}")
-                    vals[kind] = v
+                    vals[kind] = csv_number(cell, f"{where}, {kind}")
                 j = col_of[ours]
                 p[j] = vals["x"], vals["y"]
                 present = np.all(np.isfinite(p[j]))

@@ -126,7 +126,9 @@ _FRAME_COLS = ("frame", "frame_index", "frame_idx", "frame_id", "frame_number")
 _LANDMARK_COLS = ("landmark", "landmark_index", "landmark_id", "landmark_name", "keypoint", "name", "id")
 
 
-def _cell(value: str, where: str) -> float:
+def csv_number(value: str, where: str) -> float:
+    """A CSV cell as a float: empty or "nan" is NaN (missing); anything else
+    must be a finite number, or an InputError naming ``where``."""
     v = value.strip()
     if v == "" or v.lower() == "nan":
         return math.nan
@@ -188,13 +190,13 @@ def _read_csv(path):
         entries = []
         for r, row in enumerate(body, start=2):
             where = f"{path}: line {r}"
-            t = _cell(get(row, fcol, where), where + ", frame")
+            t = csv_number(get(row, fcol, where), where + ", frame")
             if (math.isnan(t) or t < 0 or t != int(t) or t > 10_000_000):
                 raise InputError(f"{where}: frame must be a whole number >= 0, got {get(row, fcol, where)!r}")
             j = _landmark_id(get(row, lcol, where), where)
             where = f"{where} (frame {int(t)}), landmark {NAMES[j]}"
-            x, y = _cell(get(row, col["x"], where), where + ", x"), _cell(get(row, col["y"], where), where + ", y")
-            c = _cell(get(row, ccol, where), where + ", visibility") if ccol is not None else 1.0
+            x, y = csv_number(get(row, col["x"], where), where + ", x"), csv_number(get(row, col["y"], where), where + ", y")
+            c = csv_number(get(row, ccol, where), where + ", visibility") if ccol is not None else 1.0
             entries.append((t, j, x, y, c))
         frames = sorted({int(e[0]) for e in entries})
         first = frames[0]
@@ -225,11 +227,11 @@ def _read_csv(path):
     for t, row in enumerate(body):
         for j in range(K):
             where = f"{path}: line {t + 2} (frame {t}), landmark {NAMES[j]}"
-            xy[t, j] = (_cell(get(row, cols[(j, "x")], where), where + ", x"),
-                        _cell(get(row, cols[(j, "y")], where), where + ", y"))
+            xy[t, j] = (csv_number(get(row, cols[(j, "x")], where), where + ", x"),
+                        csv_number(get(row, cols[(j, "y")], where), where + ", y"))
             for key in ("visibility", "presence"):
                 if (j, key) in cols:
-                    conf[t, j] = _cell(get(row, cols[(j, key)], where), f"{where}, {key}")
+                    conf[t, j] = csv_number(get(row, cols[(j, key)], where), f"{where}, {key}")
                     break
     return xy, np.nan_to_num(conf, nan=0.0)
 
