@@ -302,8 +302,9 @@ def refine_sequence(joints_init: np.ndarray, uv: np.ndarray, camera: Camera, ske
     x0 = np.concatenate([z0.ravel(), e0.ravel(), g0] + ([np.array([np.log(camera.focal_px)])] if estimate_focal else []))
 
     N16 = N * NUM_JOINTS
-    # frame by frame (z, e_u, e_v per joint): a residual couples frames at most
-    # 2 apart, so in blocks of two frames the normal matrix is block-tridiagonal.
+    # frame by frame (z, e_u, e_v per joint): a residual couples frames at most 2 apart,
+    # and across frames only a joint with itself, so the normal matrix's half-bandwidth
+    # is two frames' worth of unknowns plus one joint's.
     local_order = np.stack([np.arange(N16), prob.nz + 2 * np.arange(N16), prob.nz + 2 * np.arange(N16) + 1],
                            axis=1).ravel()
     global_idx = np.arange(prob.nz + prob.ne, prob.n_params)
@@ -313,7 +314,7 @@ def refine_sequence(joints_init: np.ndarray, uv: np.ndarray, camera: Camera, ske
     robust[:2 * N16] = True
     robust[prob.r_acc:prob.r_len] = True
     sol = solve_banded_lm(lambda x: prob.residuals(x, with_jac=True), x0, local_order=local_order,
-                          global_idx=global_idx, block=2 * per_frame, robust_rows=robust,
+                          global_idx=global_idx, bandwidth=2 * per_frame + 2, robust_rows=robust,
                           f_scale=ROBUST_SCALE, max_iter=max_iter, on_iteration=on_iteration)
     X = prob.points(sol.x)[0]
     z, e, g, logf = prob.split(sol.x)

@@ -5,8 +5,7 @@ with those of nearby frames (bones within a frame, accelerations over three
 frames), plus a handful of global unknowns (bone lengths, focal length).
 Ordered frame by frame, the local block is banded (half-bandwidth
 ``kd``); the global unknowns are eliminated by a Schur complement.  One
-banded Cholesky factorisation (LAPACK ``pbtrf`` via
-:func:`scipy.linalg.cholesky_banded`) per iteration: cost linear in the
+banded Cholesky factorisation (LAPACK ``dpbtrf``) per iteration: cost linear in the
 number of frames.
 
 Robust loss: soft-L1 on a chosen range of residuals
@@ -20,7 +19,7 @@ from dataclasses import dataclass
 
 import numpy as np
 import scipy.sparse as sp
-from scipy.linalg.lapack import dtrtri
+from scipy.linalg.lapack import dpbtrf, dtbtrs
 from threadpoolctl import threadpool_limits
 
 
@@ -37,66 +36,47 @@ class NotPositiveDefinite(Exception):
     pass
 
 
-def _block_tridiagonal(A_coo, n: int, b: int):
-    """Diagonal (nb, b, b) and sub-diagonal (nb - 1, b, b) blocks of a symmetric matrix (padded to nb*b)."""
-    nb = -(-n // b)
-    D = np.zeros((nb, b, b))
-    E = np.zeros((max(nb - 1, 0), b, b))
-    r, c, v = A_coo.row, A_coo.col, A_coo.data
-    br, bc = r // b, c // b
-    # a product's COO has no duplicate entries, so plain assignment is exact
-    same = br == bc
-    D[br[same], r[same] % b, c[same] % b] = v[same]
-    sub = br == bc + 1
-    E[bc[sub], r[sub] % b, c[sub] % b] = v[sub]
-    if np.any(np.abs(br - bc) > 1):
-        raise ValueError("matrix is not block-tridiagonal: the unknowns are not ordered frame by frame")
-    pad = nb * b - n
-    if pad:
-        D[-1, b - pad:, b - pad:] = np.eye(pad)
-    return D, E
+def _lower_band(A, n: int, max_kd: int) -> np.ndarray:
+    """Lower band storage (kd + 1, n) of a symmetric sparse matrix: ``ab[i - j, j] = A[i, j]``.
 
-
-def _bt_cholesky(D, E):
-    """Block Cholesky of a block-tridiagonal SPD matrix.
-
-    Returns the inverses of the diagonal factors ``Li = L_i^-1`` (nb, b, b)
-    and the sub-diagonal factors ``M_i = E_i L_i^-T`` (nb - 1, b, b): with the
-    inverses every later step is a matrix product, far cheaper in Python
-    than many small triangular solves.
+    kd is the matrix's own half-bandwidth, at most ``max_kd`` (else ValueError).
     """
-    nb, b, _ = D.shape
-    Li = np.empty_like(D)
-    M = np.empty_like(E)
-    cur = D[0]
-    for i in range(nb):
-        try:
-            L = np.linalg.cholesky(cur)
-        except np.linalg.LinAlgError:
-            raise NotPositiveDefinite from None
-        inv, info = dtrtri(L, lower=1)
-        if info != 0:
-            raise NotPositiveDefinite
-        Li[i] = inv
-        if i + 1 < nb:
-            M[i] = E[i] @ inv.T
-            cur = D[i + 1] - M[i] @ M[i].T
-    return Li, M
+    A = A.tocsr()
+    A.sum_duplicates()
+    A = A.tocoo()
+    lower = A.row >= A.col
+    r, c, v = A.row[lower], A.col[lower], A.data[lower]
+    kd = int(np.max(r - c)) if r.size else 0
+    if kd > max_kd:
+        raise ValueError(f"matrix half-bandwidth {kd} exceeds {max_kd}: "
+                         "the unknowns are not ordered frame by frame")
+    ab = np.zeros((kd + 1, n), order="F")          # LAPACK's layout: no copy on the way in
+    ab[r - c, c] = v
+    return ab
 
 
-def _bt_solve(Li, M, rhs):
-    """Solve (L L^T) x = rhs for the factor of :func:`_bt_cholesky`; rhs (nb*b, k)."""
-    nb, b, _ = Li.shape
-    y = rhs.reshape(nb, b, -1).copy()
-    for i in range(nb):
-        if i:
-            y[i] -= M[i - 1] @ y[i - 1]
-        y[i] = Li[i] @ y[i]
-    for i in range(nb - 1, -1, -1):
-        if i + 1 < nb:
-            y[i] -= M[i].T @ y[i + 1]
-        y[i] = Li[i].T @ y[i]
-    return y.reshape(nb * b, -1)
+def _band_cholesky(ab):
+    """Lower Cholesky factor of a banded SPD matrix (LAPACK ``dpbtrf``), same storage."""
+    L, info = dpbtrf(ab, lower=1, overwrite_ab=1)
+    if info != 0:
+        raise NotPositiveDefinite
+    return L
+
+
+def _band_forward(L, rhs):
+    """L^-1 rhs for the band factor L; rhs (n, k)."""
+    y, info = dtbtrs(L, rhs, uplo="L", trans="N")
+    if info != 0:
+        raise NotPositiveDefinite
+    return y
+
+
+def _band_backward(L, y):
+    """L^-T y for the band factor L; y (n, k)."""
+    x, info = dtbtrs(L, y, uplo="L", trans="T")
+    if info != 0:
+        raise NotPositiveDefinite
+    return x
 
 
 def _robust(r, robust_rows, f_scale):
@@ -120,7 +100,7 @@ def solve_banded_lm(*args, **kwargs) -> SolveResult:
         return _solve_banded_lm(*args, **kwargs)
 
 
-def _solve_banded_lm(fun, x0, *, local_order: np.ndarray, global_idx: np.ndarray, block: int,
+def _solve_banded_lm(fun, x0, *, local_order: np.ndarray, global_idx: np.ndarray, bandwidth: int,
                     robust_rows=slice(0, 0), f_scale: float = 1.0, max_iter: int = 30,
                     rtol: float = 1e-6, lam0: float = 1e-3, on_iteration=None) -> SolveResult:
     """Minimise ``sum rho(r_i(x))`` by Levenberg-Marquardt.
@@ -132,8 +112,9 @@ def _solve_banded_lm(fun, x0, *, local_order: np.ndarray, global_idx: np.ndarray
     local_order : (P_local,) indices of the local unknowns, frame by frame
         (so that the local block of J^T J has half-bandwidth <= kd)
     global_idx : (P_global,) indices of the global unknowns
-    block : block size of the block-tridiagonal local part (unknowns of
-        consecutive frames that residuals couple, e.g. two frames' worth)
+    bandwidth : half-bandwidth of the local block of J^T J in ``local_order``
+        (e.g. two frames' worth of unknowns plus one joint's, when residuals
+        couple frames at most 2 apart and a joint's unknowns are consecutive)
     robust_rows : the residuals that get the soft-L1 loss
     on_iteration : optional callable ``(iteration, max_iter)`` after each iteration
     """
@@ -150,36 +131,33 @@ def _solve_banded_lm(fun, x0, *, local_order: np.ndarray, global_idx: np.ndarray
         Jl = Jw[:, local_order].tocsc()
         Jg = Jw[:, global_idx].toarray() if ng else np.zeros((Jw.shape[0], 0))
         rw = w * r
-        A = (Jl.T @ Jl).tocoo()
+        band0 = _lower_band(Jl.T @ Jl, nl, bandwidth)
         Bm = Jl.T @ Jg                                   # (nl, ng)
         C = Jg.T @ Jg
         gl = Jl.T @ rw
         gg = Jg.T @ rw
-        D0, E = _block_tridiagonal(A, nl, block)
-        nb = D0.shape[0]
-        diagA = np.einsum("bii->bi", D0).copy()
+        diagA = band0[0].copy()
         diagC = np.diag(C).copy()
-        pad = nb * block - nl
+        rhs = np.asfortranarray(np.column_stack([gl, Bm]) if ng else gl[:, None])
         improved = False
         for _ in range(12):
-            D = D0.copy()
-            idx = np.arange(block)
-            D[:, idx, idx] += lam * (diagA + 1e-9 * diagA.mean()) + 1e-12
+            band = band0.copy(order="F")
+            band[0] += lam * (diagA + 1e-9 * diagA.mean()) + 1e-12
             try:
-                Ld, M = _bt_cholesky(D, E)
+                # A = L L^T; with y = L^-1 [g_l, B], the Schur complement is
+                # C - (L^-1 B)^T (L^-1 B), and only one column goes back through L^-T.
+                L = _band_cholesky(band)
+                y = _band_forward(L, rhs)
             except NotPositiveDefinite:
                 lam *= 10
                 continue
-            rhs = np.column_stack([gl, Bm]) if ng else gl[:, None]
-            rhs = np.vstack([rhs, np.zeros((pad, rhs.shape[1]))])
-            sol = _bt_solve(Ld, M, rhs)[:nl]
-            Ainv_g, Ainv_B = sol[:, 0], sol[:, 1:]
+            yg, yB = y[:, 0], y[:, 1:]
             if ng:
-                S = C + np.diag(lam * diagC + 1e-12) - Bm.T @ Ainv_B
-                dg = np.linalg.solve(S, gg - Bm.T @ Ainv_g)
-                dl = Ainv_g - Ainv_B @ dg
+                S = C + np.diag(lam * diagC + 1e-12) - yB.T @ yB
+                dg = np.linalg.solve(S, gg - yB.T @ yg)
+                dl = _band_backward(L, (yg - yB @ dg)[:, None])[:, 0]
             else:
-                dg, dl = np.zeros(0), Ainv_g
+                dg, dl = np.zeros(0), _band_backward(L, yg[:, None])[:, 0]
             step = np.zeros_like(x)
             step[local_order] = -dl
             step[global_idx] = -dg

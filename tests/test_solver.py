@@ -1,0 +1,64 @@
+"""The sequence solver's linear algebra, pinned against dense NumPy."""
+
+import numpy as np
+import pytest
+import scipy.sparse as sp
+
+from humanimation.refine.solver import _lower_band, solve_banded_lm
+
+
+def _chain_problem(n_frames=40, per_frame=6, n_global=3, seed=0):
+    """Linear least squares shaped like a sequence fit: residuals within a frame, second
+    differences of each unknown over 3 frames, and a few global unknowns seen everywhere."""
+    rng = np.random.default_rng(seed)
+    nl = n_frames * per_frame
+    rows, cols, vals, k = [], [], [], 0
+    for t in range(n_frames):
+        for _ in range(2 * per_frame):                 # within-frame couplings
+            a, b = rng.integers(0, per_frame, 2)
+            rows += [k, k]
+            cols += [t * per_frame + a, t * per_frame + b]
+            vals += list(rng.normal(size=2))
+            k += 1
+        for i in range(per_frame):                     # each unknown's acceleration
+            if t + 2 < n_frames:
+                rows += [k, k, k]
+                cols += [t * per_frame + i, (t + 1) * per_frame + i, (t + 2) * per_frame + i]
+                vals += [1.0, -2.0, 1.0]
+                k += 1
+    Jl = sp.csr_matrix((vals, (rows, cols)), shape=(k, nl))
+    Jg = rng.normal(size=(k, n_global))
+    J = sp.hstack([Jl, sp.csr_matrix(Jg)]).tocsr()
+    b = rng.normal(size=k)
+    return J, b, nl
+
+
+def test_lower_band_storage_and_bandwidth_check():
+    A = sp.csr_matrix(np.array([[4.0, 1, 2, 0], [1, 5, 0, 3], [2, 0, 6, 1], [0, 3, 1, 7]]))
+    ab = _lower_band(A, 4, max_kd=2)
+    assert ab.shape == (3, 4)                          # half-bandwidth 2
+    np.testing.assert_array_equal(ab[0], [4, 5, 6, 7])
+    np.testing.assert_array_equal(ab[1, :3], [1, 0, 1])
+    np.testing.assert_array_equal(ab[2, :2], [2, 3])
+    with pytest.raises(ValueError, match="half-bandwidth 2 exceeds 1"):
+        _lower_band(A, 4, max_kd=1)
+
+
+def test_banded_lm_solves_a_linear_problem_like_dense_least_squares():
+    J, b, nl = _chain_problem()
+    P = J.shape[1]
+    x_dense = np.linalg.lstsq(J.toarray(), b, rcond=None)[0]
+    sol = solve_banded_lm(lambda x: (J @ x - b, J), np.zeros(P), local_order=np.arange(nl),
+                          global_idx=np.arange(nl, P), bandwidth=2 * 6 + 5, max_iter=20, rtol=1e-14)
+    assert sol.success
+    np.testing.assert_allclose(sol.x, x_dense, atol=1e-6)
+    assert sol.cost == pytest.approx(0.5 * np.sum((J.toarray() @ x_dense - b) ** 2), rel=1e-9)
+
+
+def test_banded_lm_refuses_unknowns_out_of_frame_order():
+    J, b, nl = _chain_problem()
+    P = J.shape[1]
+    shuffled = np.random.default_rng(1).permutation(nl)
+    with pytest.raises(ValueError, match="not ordered frame by frame"):
+        solve_banded_lm(lambda x: (J @ x - b, J), np.zeros(P), local_order=shuffled,
+                        global_idx=np.arange(nl, P), bandwidth=17)
