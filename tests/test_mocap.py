@@ -339,15 +339,19 @@ def test_unit_detection_failure_and_explicit_unit(clips):
 
 
 def test_unknown_rig_lists_the_joints_it_needs():
-    text = CLIPS["cmu_02_01_walk.bvh"].read_text().replace("LeftUpLeg", "LThigh")
+    # LThigh alone would be found by name and hierarchy (test_generic_rig.py); a knee that no
+    # word names cannot be
+    text = CLIPS["cmu_02_01_walk.bvh"].read_text().replace("LeftUpLeg", "LThigh").replace("LeftLeg", "LBone9")
     clip = parse_bvh(text, source="renamed.bvh")
     with pytest.raises(InputError) as e:
         map_clip(clip)
     msg = str(e.value)
     assert msg.startswith("renamed.bvh: unknown rig naming; the known namings are:")
     assert "cmu_motionbuilder needs Head, Neck, Hips, RightArm" in msg
-    assert "(missing: LeftUpLeg)" in msg
+    assert "(missing: LeftUpLeg, LeftLeg)" in msg
     assert "cmu_3dsmax needs Head, lowerneck, Hips, RightShoulder, RightElbow" in msg
+    assert msg.endswith("and finding the joints by name and hierarchy failed: "
+                        "cannot tell the left knee joint from the names (none)")
 
 
 def test_rig_signature_tells_namings_apart(clips):
@@ -553,9 +557,10 @@ def test_synth_error_messages(tmp_path, capsys):
     note.write_text("just some notes\n")
     assert "is not a BVH file: it must start with HIERARCHY" in _synth_error(capsys, [str(note), "-o", out])
     renamed = tmp_path / "renamed.bvh"
-    renamed.write_text(Path(walk_bvh).read_text().replace("Spine1", "UpperSpine"))
+    renamed.write_text(Path(walk_bvh).read_text().replace("JOINT Head", "JOINT Skull"))
     err = _synth_error(capsys, [str(renamed), "-o", out])
-    assert "unknown rig naming" in err and "(missing: Spine1)" in err
+    assert "unknown rig naming" in err and "(missing: Head)" in err
+    assert "finding the joints by name and hierarchy failed: cannot tell the head joint" in err
     assert "--frames must look like A:B" in _synth_error(capsys, [walk_bvh, "-o", out, "--frames", "5"])
     assert "selects no frames of a clip with 343 frames" in _synth_error(
         capsys, [walk_bvh, "-o", out, "--frames", "400:"])

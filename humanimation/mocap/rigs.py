@@ -288,7 +288,9 @@ def map_clip(clip: KinematicClip, *, rig: RigMapping | None = None, unit_m: floa
     Parameters
     ----------
     clip : BvhClip or AsfAmcClip
-    rig : the mapping; None detects it from the joint names (:func:`detect_rig`)
+    rig : the mapping; None detects it from the joint names (:func:`detect_rig`),
+        else, for an unknown naming, finds the joints by name and hierarchy
+        (:func:`humanimation.mocap.generic_rig.generic_rig`)
     unit_m : metres per file unit; None detects it (:func:`detect_unit_m`)
     unit_name : what to call a given ``unit_m`` in the result
     frames : None (all), a slice or an index array
@@ -299,7 +301,7 @@ def map_clip(clip: KinematicClip, *, rig: RigMapping | None = None, unit_m: floa
     """
     source = clip.path or "mocap clip"
     if rig is None:
-        rig = detect_rig(clip.names, source=source)
+        rig = _detect_or_find(clip, source)
     if unit_m is None:
         unit_m, unit_name = detect_unit_m(clip, rig)
     else:
@@ -312,6 +314,23 @@ def map_clip(clip: KinematicClip, *, rig: RigMapping | None = None, unit_m: floa
     a = clip.index(rig.chest_anchor)
     out[:, JOINT_INDEX["chest"]] = p_world[:, a] + R_world[:, a] @ chest_local(clip, rig)
     return MappedClip(out * unit_m, clip.fps, rig, float(unit_m), unit_name)
+
+
+def _detect_or_find(clip: KinematicClip, source: str) -> RigMapping:
+    """A known naming (:func:`detect_rig`), else one found by :func:`~.generic_rig.generic_rig`."""
+    try:
+        return detect_rig(clip.names, source=source)
+    except InputError as known:
+        hierarchy = getattr(clip, "joints", None)
+        if hierarchy is None:
+            raise
+        from .generic_rig import generic_rig
+        try:
+            return generic_rig(clip.names, [j.parent for j in hierarchy], source=source,
+                               end_sites=[j.is_end_site for j in hierarchy])
+        except InputError as found:
+            raise InputError(f"{known}\nand finding the joints by name and hierarchy failed: "
+                             f"{str(found).removeprefix(source + ': ')}") from None
 
 
 def toes_world(clip: KinematicClip, rig: RigMapping, unit_m: float, frames=None) -> np.ndarray:
