@@ -28,3 +28,19 @@ def existing_file(path, what: str) -> Path:
     if p.is_dir():
         raise InputError(f"{what} {p} is a directory, not a file")
     return p
+
+
+def require_key_triangle_seen(uv) -> None:
+    """InputError unless every key-triangle joint is seen in some frame.
+
+    uv : (N, 16, 2) pixels, NaN for missing.  Every method hangs the body
+    from the key triangle (shoulders + chest).
+    """
+    import numpy as np
+
+    from .skeleton import JOINT_NAMES, KEY_JOINTS
+    seen_ever = np.isfinite(np.asarray(uv, dtype=float)).all(axis=-1).any(axis=0)
+    missing = [JOINT_NAMES[j] for j in KEY_JOINTS if not seen_ever[j]]
+    if missing:
+        raise InputError(f"the key triangle is never seen: no frame has {', '.join(missing)}; "
+                         "every method needs the shoulders and the chest")

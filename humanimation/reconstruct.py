@@ -7,10 +7,11 @@ import time
 import numpy as np
 
 from .camera import Camera
+from .checks import require_key_triangle_seen
 from .errors import InputError
 from .io.motion import Motion
 from .io.tracks import Tracks
-from .skeleton import Skeleton
+from .skeleton import KEY_JOINTS, Skeleton
 
 #: Methods, best first; the first is the default.
 METHODS = ("sequence", "global", "seed")
@@ -34,6 +35,22 @@ def _method_parameters(method: str) -> dict:
                     "robust_scale": s.ROBUST_SCALE, "choice_cutoff_hz": p.CHOICE_CUTOFF_HZ,
                     "smooth_above_px": p.SMOOTH_ABOVE_PX})
     return out
+
+
+def _why_no_key_triangle(uv, skeleton: Skeleton, camera: Camera) -> str:
+    """The commonest reason the key triangle has no pose, over the frames (for an error message)."""
+    from collections import Counter
+
+    from .calibrate.p3p import key_triangle_poses
+    poses = key_triangle_poses(uv[:, list(KEY_JOINTS)], skeleton.key_triangle_m(), camera)
+    reasons = Counter(r or "no real solution in front of the camera" for r, n in zip(poses.reason, poses.n_solutions)
+                      if n == 0)
+    if not reasons:
+        return "every frame's key triangle has a pose, but no body could be built on it"
+    reason, count = reasons.most_common(1)[0]
+    return (f"the key triangle (shoulders and chest) has no pose in {sum(reasons.values())} of {len(uv)} frames, "
+            f"most often because of {reason} ({count} frames); check the tracks, the camera and the "
+            f"person's size")
 
 
 def reconstruct(tracks: Tracks, *, camera: Camera | None = None, skeleton: Skeleton | None = None,
@@ -77,6 +94,7 @@ def reconstruct(tracks: Tracks, *, camera: Camera | None = None, skeleton: Skele
     if tuple(camera.image_size) != tuple(tracks.image_size):
         raise InputError(f"camera image size {list(camera.image_size)} differs from the tracks' {list(tracks.image_size)}")
     uv = np.where(tracks.visible()[..., None], tracks.uv, np.nan)
+    require_key_triangle_seen(uv)
 
     start = time.perf_counter()
     if method == "seed":
@@ -98,6 +116,9 @@ def reconstruct(tracks: Tracks, *, camera: Camera | None = None, skeleton: Skele
         diag["butterworth"] = {"cutoff_hz": float(butterworth_hz), "order_per_pass": 4, "zero_lag": True,
                                "segments_too_short": int(short)}
     elapsed = time.perf_counter() - start
+    if not np.isfinite(joints[:, list(KEY_JOINTS)]).all(axis=(1, 2)).any():      # nothing was placed
+        raise InputError(f"no frame could be reconstructed ({len(joints)} frames, method {method}): "
+                         f"{_why_no_key_triangle(uv, skeleton, camera)}")
 
     reproj = np.linalg.norm(camera.project(joints) - uv, axis=-1)
     diag = dict(diag)

@@ -81,6 +81,13 @@ def test_reconstruct_writes_a_motion(tmp_path, capsys):
     assert code == 0, err
     m = load_motion(out)
     assert m.joints_cam.shape == (343, 16, 3) and m.method == "global"
+    assert f"wrote {out}: 343 frames, method global, mean reprojection error 0.00 px" in err
+    # an error of exactly 0 px (one frame, every joint on its ray) is 0.00, not "nan"; no error is nan
+    from humanimation.commands.reconstruct import summary_line
+    m.diagnostics["reprojection_px_mean"] = 0.0
+    assert summary_line("x.json", m).endswith("mean reprojection error 0.00 px")
+    m.diagnostics["reprojection_px_mean"] = None
+    assert summary_line("x.json", m).endswith("mean reprojection error nan px")
 
 
 def test_demo_writes_its_files(tmp_path, capsys):

@@ -220,3 +220,20 @@ def test_progress_reports_the_choices_then_each_fit_iteration():
         for a in seen:
             bar(*a)
     assert bar.stages == seen and bar._bar.n == bar._bar.total == 7
+
+
+@pytest.mark.parametrize("method", ["seed", "global", "sequence"])
+def test_every_method_refuses_input_it_cannot_reconstruct(walk, method):
+    X, fps = walk
+    case = synthesize(X[:12], fps, yaw_deg=30)
+    uv = case.tracks.uv.copy()
+    uv[:, JOINT_INDEX["right_shoulder"]] = np.nan
+    with pytest.raises(InputError, match="the key triangle is never seen: no frame has right_shoulder"):
+        reconstruct(Tracks(uv, case.tracks.image_size, fps), camera=case.camera, skeleton=case.skeleton,
+                    method=method)
+    same = np.full_like(uv, 300.0)            # every joint on one pixel: no frame has a key-triangle pose
+    with pytest.raises(InputError, match=r"no frame could be reconstructed \(12 frames, method "
+                                         rf"{method}\): the key triangle \(shoulders and chest\) has no pose in "
+                                         r"12 of 12 frames, most often because of coincident image points"):
+        reconstruct(Tracks(same, case.tracks.image_size, fps), camera=case.camera, skeleton=case.skeleton,
+                    method=method)

@@ -55,7 +55,12 @@ def run(args) -> int:
                              method=args.method, overrides=overrides, butterworth_hz=args.butterworth_hz,
                              progress=bar)
     save_motion(out, motion, force=True)
-    d = motion.diagnostics
-    print(f"wrote {out}: {motion.n_frames} frames, method {motion.method}, "
-          f"mean reprojection error {d.get('reprojection_px_mean') or float('nan'):.2f} px", file=sys.stderr)
+    print(summary_line(out, motion), file=sys.stderr)
     return 0
+
+
+def summary_line(out, motion) -> str:
+    """What ``reconstruct`` prints when done: the file, frames, method and mean reprojection error."""
+    mean_px = motion.diagnostics.get("reprojection_px_mean")
+    return (f"wrote {out}: {motion.n_frames} frames, method {motion.method}, "
+            f"mean reprojection error {float('nan') if mean_px is None else mean_px:.2f} px")

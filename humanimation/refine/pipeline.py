@@ -5,9 +5,9 @@ from __future__ import annotations
 import numpy as np
 
 from ..camera import Camera
-from ..errors import InputError
+from ..checks import require_key_triangle_seen
 from ..lift.global_choice import lift_global
-from ..skeleton import JOINT_NAMES, KEY_JOINTS, Skeleton
+from ..skeleton import JOINT_NAMES, Skeleton
 from .butterworth import butterworth_lowpass
 from .sequence import KNOWN_LENGTH_SIGMA, LENGTH_PRIOR_SIGMA, refine_sequence
 
@@ -67,11 +67,7 @@ def lift_sequence(uv: np.ndarray, camera: Camera, skeleton_prior: Skeleton, *, f
     was measured to make things worse (73 -> 93 mm on exact 2D).
     """
     uv = np.asarray(uv, dtype=float)
-    seen_ever = np.isfinite(uv).all(axis=-1).any(axis=0)
-    if not seen_ever[list(KEY_JOINTS)].all():
-        missing = [JOINT_NAMES[j] for j in KEY_JOINTS if not seen_ever[j]]
-        raise InputError(f"the key triangle is never seen: no frame has {', '.join(missing)}; "
-                         "every method needs the shoulders and the chest")
+    require_key_triangle_seen(uv)
     noise_px = estimate_noise_px(uv)
     if sigma_px is None:
         sigma_px = max(noise_px, MIN_SIGMA_PX)
