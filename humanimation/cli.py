@@ -3,8 +3,8 @@
 Each sub-command lives in its own module in :mod:`humanimation.commands`
 and provides ``register(subparsers)``, which adds its parser (with help
 text and an example) and sets ``func(args) -> int``.  Library errors
-(:class:`~humanimation.errors.InputError`) become ``Error: <message>`` and
-exit code 1.
+(:class:`~humanimation.errors.InputError`) and command lines that do not
+parse become ``Error: <message>`` and exit code 1.
 """
 
 from __future__ import annotations
@@ -19,8 +19,21 @@ from . import __version__, commands
 from .errors import InputError
 
 
+class UsageError(Exception):
+    """A command line that does not parse (unknown option, missing argument, bad choice)."""
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse, but a usage error becomes ``Error: ...`` and exit code 1 like every other bad input
+    (argparse itself exits with 2); ``--help`` and ``--version`` still exit 0."""
+
+    def error(self, message):
+        raise UsageError(f"{message}\n{self.format_usage().rstrip()}\n"
+                         f"(run '{self.prog} --help' for the options and an example)")
+
+
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
+    parser = _Parser(
         prog="humanimation",
         description="3D skeleton animation of one person from one ordinary camera.",
         epilog="Run 'humanimation COMMAND --help' for a command's options and an example.",
@@ -35,7 +48,11 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
-    args = parser.parse_args(argv)
+    try:
+        args = parser.parse_args(argv)
+    except UsageError as e:
+        print(f"Error: {e}", file=sys.stderr)
+        return 1
     if not getattr(args, "func", None):
         parser.print_help()
         return 1

@@ -472,6 +472,23 @@ def test_cli_exports_every_format_and_reports_errors(walk, tmp_path, cli):
     assert not (tmp_path / "n.bvh").exists() and not (tmp_path / "n.fbx").exists()
 
 
+def test_cli_takes_the_format_from_the_file_ending(walk, tmp_path, cli):
+    mfile = tmp_path / "m.json"
+    save_motion(mfile, walk.motion)
+    for fmt, suffixes in FORMATS.items():
+        out = tmp_path / f"auto{suffixes[0]}"
+        r = cli(mfile, "-o", out)
+        assert r.returncode == 0, r.stderr
+        assert r.stdout.startswith(f"wrote {out}: {fmt}, 90 frames")
+    r = cli(mfile, "-o", tmp_path / "m.txt")
+    assert r.returncode == 1 and r.stderr.startswith(f"Error: cannot tell the format of {tmp_path / 'm.txt'} "
+                                                     "from its ending .txt; give --format")
+    r = cli(mfile, "--format", "bvh")                  # a command line that does not parse: 1, not argparse's 2
+    assert r.returncode == 1
+    assert r.stderr.startswith("Error: the following arguments are required: -o/--output\nusage: humanimation export")
+    assert not (tmp_path / "m.txt").exists()
+
+
 def test_cli_help_has_an_example():
     r = subprocess.run([sys.executable, "-m", "humanimation", "export", "--help"], capture_output=True, text=True,
                        env=dict(os.environ, PYTHONPATH=str(ROOT)), cwd=ROOT, timeout=60)

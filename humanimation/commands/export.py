@@ -3,7 +3,9 @@
 from __future__ import annotations
 
 import argparse
+from pathlib import Path
 
+from ..errors import InputError
 from ..export import FORMATS, export_motion
 from ..io import load_motion
 
@@ -17,23 +19,40 @@ def register(subparsers) -> None:
                     "markers, metres), csv (one row per frame and joint) or npz (NumPy arrays). Every "
                     "format uses the world frame: Y up, the floor at y = 0 (estimated from the feet), "
                     "the subject first facing +Z, metres (docs/exports.md).",
-        epilog="Example: humanimation export walk_motion.json --format bvh -o walk.bvh\n"
+        epilog="Example: humanimation export walk_motion.json -o walk.bvh\n"
                "         humanimation export walk_motion.json --format gltf -o walk.glb --force",
         formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("motion", metavar="MOTION.json", help="motion file written by 'humanimation reconstruct'")
-    p.add_argument("--format", "-f", dest="fmt", required=True, metavar="{" + ",".join(FORMATS) + "}",
-                   help="output format (an unknown one is reported with the list)")
+    p.add_argument("--format", "-f", dest="fmt", metavar="{" + ",".join(FORMATS) + "}",
+                   help="output format (default: from FILE's ending; an unknown one is reported with the list)")
     p.add_argument("-o", "--output", required=True, metavar="FILE",
                    help="file to write (.bvh, .glb, .c3d, .trc, .csv or .npz)")
     p.add_argument("--force", action="store_true", help="overwrite FILE if it exists")
     p.set_defaults(func=run)
 
 
+#: Output endings that name a format when --format is not given.
+SUFFIX_FORMATS = {".bvh": "bvh", ".glb": "gltf", ".gltf": "gltf", ".c3d": "c3d", ".trc": "trc", ".csv": "csv",
+                  ".npz": "npz"}
+
+
+def format_of(output: str, fmt: str | None) -> str:
+    """``fmt`` if given, else the format FILE's ending names (:data:`SUFFIX_FORMATS`)."""
+    if fmt:
+        return fmt
+    suffix = Path(output).suffix.lower()
+    if suffix not in SUFFIX_FORMATS:
+        raise InputError(f"cannot tell the format of {output} from its ending {suffix or '(none)'}; give "
+                         f"--format ({', '.join(FORMATS)}) or end the file in {', '.join(SUFFIX_FORMATS)}")
+    return SUFFIX_FORMATS[suffix]
+
+
 def run(args) -> int:
+    fmt = format_of(args.output, args.fmt)
     motion = load_motion(args.motion)
-    result = export_motion(motion, args.fmt, args.output, force=args.force)
+    result = export_motion(motion, fmt, args.output, force=args.force)
     w = result.world
-    line = (f"wrote {result.path}: {args.fmt}, {result.n_frames} frames at {result.fps:g} fps; "
+    line = (f"wrote {result.path}: {fmt}, {result.n_frames} frames at {result.fps:g} fps; "
             f"world frame Y up from {w.up_method} ({w.reason})")
     if result.fmt in ("bvh", "gltf"):
         line += f"; rig error {result.fk_error_max_m * 1000:.2f} mm max"
