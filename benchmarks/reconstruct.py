@@ -24,6 +24,7 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
+from humanimation.errors import InputError  # noqa: E402
 from humanimation.metrics import (mpjpe_mm, procrustes_mpjpe_mm, root_relative_mpjpe_mm,  # noqa: E402
                                   wrong_side_fraction)
 from humanimation.mocap.synthetic import load_clip, shared_clip_paths, synthesize  # noqa: E402
@@ -75,10 +76,15 @@ def main(argv=None):
                     height = float(abs(head_to_ankle) / 0.87)   # rough standing height from the clip
                 for m in methods:
                     t0 = time.perf_counter()
-                    motion = reconstruct(case.tracks, camera=None if args.no_camera else case.camera,
-                                         skeleton=None if height else case.skeleton, height_m=height, method=m)
+                    try:
+                        P = reconstruct(case.tracks, camera=None if args.no_camera else case.camera,
+                                        skeleton=None if height else case.skeleton, height_m=height,
+                                        method=m).joints_cam
+                    except InputError as e:       # nothing reconstructed (the seed's calibration failed)
+                        print(f"  {path.stem} yaw {yaw:.0f} noise {noise:g} {m}: failed: {e}", flush=True)
+                        P = np.full_like(case.joints_cam, np.nan)
                     dt = time.perf_counter() - t0
-                    P, T = motion.joints_cam, case.joints_cam
+                    T = case.joints_cam
                     r = (path.stem, yaw, noise, m, mpjpe_mm(P, T), root_relative_mpjpe_mm(P, T),
                          procrustes_mpjpe_mm(P, T), key_wrong_fraction(P, T), wrong_side_fraction(P, T),
                          len(P) / dt)

@@ -5,6 +5,8 @@ from __future__ import annotations
 import math
 from pathlib import Path
 
+import numpy as np
+
 from .errors import InputError
 
 
@@ -36,9 +38,7 @@ def require_key_triangle_seen(uv) -> None:
     uv : (N, 16, 2) pixels, NaN for missing.  Every method hangs the body
     from the key triangle (shoulders + chest).
     """
-    import numpy as np
-
-    from .skeleton import JOINT_NAMES, KEY_JOINTS
+    from .skeleton import JOINT_NAMES, KEY_JOINTS       # here, not at the top: skeleton imports this module
     seen_ever = np.isfinite(np.asarray(uv, dtype=float)).all(axis=-1).any(axis=0)
     missing = [JOINT_NAMES[j] for j in KEY_JOINTS if not seen_ever[j]]
     if missing:

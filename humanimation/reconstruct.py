@@ -37,11 +37,17 @@ def _method_parameters(method: str) -> dict:
     return out
 
 
-def _why_no_key_triangle(uv, skeleton: Skeleton, camera: Camera) -> str:
-    """The commonest reason the key triangle has no pose, over the frames (for an error message)."""
+def _why_no_key_triangle(uv, skeleton: Skeleton, camera: Camera, diag: dict) -> str:
+    """Why no frame was placed (for an error message): the seed's frame-0 calibration, else
+    the commonest reason the key triangle has no pose."""
     from collections import Counter
 
     from .calibrate.p3p import key_triangle_poses
+    calibration = diag.get("calibration")
+    if calibration and not calibration.get("success"):
+        return (f"the paper's frame-0 calibration (Lowe's method on the key triangle) failed: "
+                f"{calibration.get('reason')}; every later frame starts from it (another method enumerates "
+                f"every pose of the key triangle: --method global or sequence)")
     poses = key_triangle_poses(uv[:, list(KEY_JOINTS)], skeleton.key_triangle_m(), camera)
     reasons = Counter(r or "no real solution in front of the camera" for r, n in zip(poses.reason, poses.n_solutions)
                       if n == 0)
@@ -118,7 +124,7 @@ def reconstruct(tracks: Tracks, *, camera: Camera | None = None, skeleton: Skele
     elapsed = time.perf_counter() - start
     if not np.isfinite(joints[:, list(KEY_JOINTS)]).all(axis=(1, 2)).any():      # nothing was placed
         raise InputError(f"no frame could be reconstructed ({len(joints)} frames, method {method}): "
-                         f"{_why_no_key_triangle(uv, skeleton, camera)}")
+                         f"{_why_no_key_triangle(uv, skeleton, camera, diag)}")
 
     reproj = np.linalg.norm(camera.project(joints) - uv, axis=-1)
     diag = dict(diag)

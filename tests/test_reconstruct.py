@@ -232,8 +232,10 @@ def test_every_method_refuses_input_it_cannot_reconstruct(walk, method):
         reconstruct(Tracks(uv, case.tracks.image_size, fps), camera=case.camera, skeleton=case.skeleton,
                     method=method)
     same = np.full_like(uv, 300.0)            # every joint on one pixel: no frame has a key-triangle pose
-    with pytest.raises(InputError, match=r"no frame could be reconstructed \(12 frames, method "
-                                         rf"{method}\): the key triangle \(shoulders and chest\) has no pose in "
-                                         r"12 of 12 frames, most often because of coincident image points"):
+    why = (r"the paper's frame-0 calibration \(Lowe's method on the key triangle\) failed: image segment 0 has "
+           r"zero length" if method == "seed" else
+           r"the key triangle \(shoulders and chest\) has no pose in 12 of 12 frames, most often because of "
+           r"coincident image points")
+    with pytest.raises(InputError, match=rf"no frame could be reconstructed \(12 frames, method {method}\): {why}"):
         reconstruct(Tracks(same, case.tracks.image_size, fps), camera=case.camera, skeleton=case.skeleton,
                     method=method)
