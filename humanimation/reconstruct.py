@@ -18,6 +18,16 @@ METHODS = ("sequence", "global", "seed")
 DEFAULT_METHOD = METHODS[0]
 
 
+def check_method(method: str) -> str:
+    """The method to run for ``method`` ("default" -> :data:`DEFAULT_METHOD`); InputError if unknown.
+    Commands call it before any work, so that a typo fails at once and not per clip."""
+    if method == "default":
+        return DEFAULT_METHOD
+    if method not in METHODS:
+        raise InputError(f"unknown method {method!r} (choose from {', '.join(METHODS)}, or default)")
+    return method
+
+
 def _method_parameters(method: str) -> dict:
     """The constants a method ran with, for the motion file."""
     if method == "seed":
@@ -83,10 +93,7 @@ def reconstruct(tracks: Tracks, *, camera: Camera | None = None, skeleton: Skele
     -------
     Motion with ``joints_cam`` (N, 16, 3) metres in the camera frame.
     """
-    if method == "default":
-        method = DEFAULT_METHOD
-    if method not in METHODS:
-        raise InputError(f"unknown method {method!r} (choose from {', '.join(METHODS)})")
+    method = check_method(method)
     lengths_known = skeleton is not None
     if skeleton is None:
         if height_m is None:

@@ -112,3 +112,18 @@ def test_reconstruct_with_butterworth_records_it(tmp_path, capsys):
                               "--butterworth-hz", "200", "-o", str(tmp_path / "n.json"), "--camera",
                               str(demo_dir() / "camera.json")])
     assert code == 1 and "Butterworth cut-off must be between 0 and fps/2" in err
+
+
+@pytest.mark.parametrize("command", ["reconstruct", "batch", "run", "demo"])
+def test_an_unknown_method_fails_before_any_work(tmp_path, capsys, command):
+    from humanimation.demo import demo_dir
+    tracks = demo_dir() / "tracks.json"
+    out = tmp_path / "out"
+    argv = {"reconstruct": ["reconstruct", str(tracks), "--height-m", "1.7", "-o", str(out)],
+            "batch": ["batch", str(tracks), "--height-m", "1.7", "-o", str(out)],
+            "run": ["run", "clip.mp4", "--annotations", "clip.annotations.json", "-o", str(out)],
+            "demo": ["demo", "-o", str(out)]}[command]
+    code, err = _run(capsys, argv + ["--method", "best"])
+    assert code == 1
+    assert err.strip().splitlines()[-1] == "Error: unknown method 'best' (choose from sequence, global, seed, or default)"
+    assert not out.exists()

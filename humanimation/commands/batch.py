@@ -38,6 +38,9 @@ def register(subparsers) -> None:
 def run(args) -> int:
     from ..batch import BatchOptions, run_batch
     from ..io.keypoints import FORMATS
+    from ..reconstruct import check_method
+
+    check_method(args.method)            # a typo fails here, not once per clip
 
     if args.height_m is None:
         raise InputError("give the people's standing height with --height-m H (metres)")

@@ -26,6 +26,9 @@ def register(sub):
 
 def run(args) -> int:
     from ..demo import run_demo
+    from ..reconstruct import check_method
+
+    check_method(args.method)
     paths = run_demo(args.output, clip=args.clip, method=args.method, movie=not args.no_movie,
                      progress=not args.quiet)
     for kind, path in paths.items():

@@ -38,8 +38,9 @@ def run(args) -> int:
     from ..io import load_camera, load_skeleton, save_motion
     from ..lift.overrides import load_overrides
     from ..progress import ReconstructionBar
-    from ..reconstruct import reconstruct
+    from ..reconstruct import check_method, reconstruct
 
+    check_method(args.method)
     out = Path(args.output)
     if out.exists() and not args.force:
         raise InputError(f"{out} already exists (use --force to overwrite)")

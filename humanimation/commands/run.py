@@ -72,6 +72,9 @@ def run_pipeline(video, annotations_path, outdir, *, camera=None, height_m=None,
 
 def run(args) -> int:
     from ..io import load_camera, load_skeleton
+    from ..reconstruct import check_method
+
+    check_method(args.method)            # before the tracking, not after it
     camera = load_camera(args.camera) if args.camera else None
     skeleton = load_skeleton(args.skeleton) if args.skeleton else None
     paths = run_pipeline(args.video, args.annotations, args.output, camera=camera, height_m=args.height_m,
