@@ -94,8 +94,9 @@ def _robust(r, robust_rows, f_scale):
 
 
 def solve_banded_lm(*args, **kwargs) -> SolveResult:
-    """:func:`_solve_banded_lm` with BLAS kept to one thread: its many small
-    sequential factorisations are slower multi-threaded (measured 15x on 2 cores)."""
+    """:func:`_solve_banded_lm` with BLAS kept to one thread: the band is narrow (98), and
+    threads only add overhead (measured on a 300-frame clip, 2 cores: 0.87 s wall with one
+    thread, 1.30 s wall and twice the CPU with two)."""
     with threadpool_limits(limits=1, user_api="blas"):
         return _solve_banded_lm(*args, **kwargs)
 
