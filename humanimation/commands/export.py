@@ -3,10 +3,8 @@
 from __future__ import annotations
 
 import argparse
-from pathlib import Path
 
-from ..errors import InputError
-from ..export import FORMATS, export_motion
+from ..export import FORMATS, check_format, export_motion
 from ..io import load_motion
 
 
@@ -31,28 +29,12 @@ def register(subparsers) -> None:
     p.set_defaults(func=run)
 
 
-#: Output endings that name a format when --format is not given.
-SUFFIX_FORMATS = {".bvh": "bvh", ".glb": "gltf", ".gltf": "gltf", ".c3d": "c3d", ".trc": "trc", ".csv": "csv",
-                  ".npz": "npz"}
-
-
-def format_of(output: str, fmt: str | None) -> str:
-    """``fmt`` if given, else the format FILE's ending names (:data:`SUFFIX_FORMATS`)."""
-    if fmt:
-        return fmt
-    suffix = Path(output).suffix.lower()
-    if suffix not in SUFFIX_FORMATS:
-        raise InputError(f"cannot tell the format of {output} from its ending {suffix or '(none)'}; give "
-                         f"--format ({', '.join(FORMATS)}) or end the file in {', '.join(SUFFIX_FORMATS)}")
-    return SUFFIX_FORMATS[suffix]
-
-
 def run(args) -> int:
-    fmt = format_of(args.output, args.fmt)
+    check_format(args.fmt, args.output)          # a bad format or ending fails before the motion is read
     motion = load_motion(args.motion)
-    result = export_motion(motion, fmt, args.output, force=args.force)
+    result = export_motion(motion, args.fmt, args.output, force=args.force)
     w = result.world
-    line = (f"wrote {result.path}: {fmt}, {result.n_frames} frames at {result.fps:g} fps; "
+    line = (f"wrote {result.path}: {result.fmt}, {result.n_frames} frames at {result.fps:g} fps; "
             f"world frame Y up from {w.up_method} ({w.reason})")
     if result.fmt in ("bvh", "gltf"):
         line += f"; rig error {result.fk_error_max_m * 1000:.2f} mm max"

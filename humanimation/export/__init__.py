@@ -99,8 +99,18 @@ def _umask() -> int:
     return mask
 
 
-def check_format(fmt: str, path=None) -> str:
-    """The normalised format name; :class:`InputError` for an unknown one or a mismatched suffix."""
+def check_format(fmt: str | None, path=None) -> str:
+    """The normalised format name; :class:`InputError` for an unknown one or a mismatched suffix.
+
+    ``fmt`` None takes the format from ``path``'s ending (:data:`FORMATS`).
+    """
+    if fmt is None:
+        suffix = Path(path).suffix.lower() if path is not None else ""
+        known = {s: f for f, ss in FORMATS.items() for s in ss}
+        if suffix not in known and suffix != ".gltf":
+            raise InputError(f"cannot tell the format of {path} from its ending {suffix or '(none)'}; give "
+                             f"--format ({', '.join(FORMATS)}) or end the file in {', '.join(known)}")
+        fmt = known.get(suffix, "gltf")
     name = str(fmt).lower().lstrip(".")
     if name == "glb":
         name = "gltf"
@@ -116,13 +126,13 @@ def check_format(fmt: str, path=None) -> str:
     return name
 
 
-def export_motion(motion: Motion, fmt: str, path, *, force: bool = False) -> ExportResult:
+def export_motion(motion: Motion, fmt: str | None, path, *, force: bool = False) -> ExportResult:
     """Write ``motion`` to ``path`` in format ``fmt`` (one of :data:`FORMATS`).
 
     Parameters
     ----------
     motion : humanimation.io.Motion (joints in the camera frame, metres)
-    fmt : "bvh", "gltf" (.glb), "c3d", "trc", "csv" or "npz"
+    fmt : "bvh", "gltf" (.glb), "c3d", "trc", "csv" or "npz"; None: from ``path``'s ending
     path : output file
     force : overwrite an existing file
 
