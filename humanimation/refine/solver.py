@@ -41,11 +41,11 @@ def _lower_band(A, n: int, max_kd: int) -> np.ndarray:
 
     kd is the matrix's own half-bandwidth, at most ``max_kd`` (else ValueError).
     """
-    A = A.tocsr()
-    A.sum_duplicates()
-    A = A.tocoo()
-    lower = A.row >= A.col
-    r, c, v = A.row[lower], A.col[lower], A.data[lower]
+    A = A.tocsr()                                    # (a product of sparse matrices already is)
+    A.sum_duplicates()                               # no-op when canonical, as products are
+    rows = np.repeat(np.arange(n), np.diff(A.indptr))
+    lower = rows >= A.indices
+    r, c, v = rows[lower], A.indices[lower], A.data[lower]
     kd = int(np.max(r - c)) if r.size else 0
     if kd > max_kd:
         raise ValueError(f"matrix half-bandwidth {kd} exceeds {max_kd}: "
