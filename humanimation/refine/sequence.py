@@ -104,6 +104,15 @@ class _Problem:
         trunk = np.array([k in TRUNK_BONES for k in BONE_KEYS])
         self.length_sigma = np.where(trunk & (length_sigma >= LENGTH_PRIOR_SIGMA),
                                      TRUNK_PRIOR_SIGMA, length_sigma)
+        # The accelerations are measured in units of the body's scale, the mean log bone length
+        # weighted by each length prior's precision.  A bone can be lengthened almost for free by
+        # turning it into depth, and a larger scale makes every acceleration cheaper; weighted so,
+        # the cheapest way to grow the scale is to grow every bone alike, which the accelerations
+        # do not reward (an unweighted mean let the loose trunk bones grow: walk, yaw 60, 2 px,
+        # height only: chest-neck to 2.9 x its true length).  With equal priors (bone lengths
+        # given) it is the plain mean.
+        precision = 1.0 / np.square(self.length_sigma)
+        self.scale_weights = precision / precision.sum()
         self.N = uv_obs.shape[0]
         self.uv = uv_obs                       # (N, 16, 2) pixels, filled (interpolated where missing)
         self.w = weight                        # (N, 16) reprojection weight (1/px)
@@ -229,8 +238,8 @@ class _Problem:
             if self.estimate_focal:
                 vals.append((np.einsum("tbi,tbi->tb", gradX, dXdf[:, BONE_C])
                              - np.einsum("tbi,tbi->tb", gradX, dXdf[:, BONE_P])).ravel())
-        # 3. accelerations, relative to the body scale S = exp(mean g)
-        S = np.exp(g.mean())
+        # 3. accelerations, relative to the body scale S = exp(precision-weighted mean of g)
+        S = np.exp(self.scale_weights @ g)
         scale = 1.0 / (S * self.accel_rel)
         if N >= 3:
             acc = X[2:] - 2 * X[1:-1] + X[:-2]                          # (T, J, 3)
@@ -241,7 +250,7 @@ class _Problem:
                 for k, coef in ((0, 1.0), (1, -2.0), (2, 1.0)):
                     vals.append((coef * scale * dXdz[k:k + T]).ravel())
                     vals.append((coef * scale * dXde[k:k + T]).reshape(-1))
-                vals.append(np.repeat((-ra / self.ng).ravel(), self.ng))
+                vals.append((ra.reshape(-1, 1) * -self.scale_weights).ravel())
                 if self.estimate_focal:
                     vals.append((scale * (dXdf[2:] - 2 * dXdf[1:-1] + dXdf[:-2])).ravel())
         # 4. length prior
