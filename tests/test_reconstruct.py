@@ -239,3 +239,21 @@ def test_every_method_refuses_input_it_cannot_reconstruct(walk, method):
     with pytest.raises(InputError, match=rf"no frame could be reconstructed \(12 frames, method {method}\): {why}"):
         reconstruct(Tracks(same, case.tracks.image_size, fps), camera=case.camera, skeleton=case.skeleton,
                     method=method)
+
+
+def test_acceleration_scale_weights_each_bone_by_its_prior():
+    # Bone lengths given (equal priors): the plain mean of log lengths.  Only a height: the loose
+    # trunk bones weigh (0.10 / 0.30)^2 = 1/9 of a limb, so growing one of them into depth cannot
+    # buy cheaper accelerations.
+    from humanimation.refine.sequence import KNOWN_LENGTH_SIGMA, LENGTH_PRIOR_SIGMA, TRUNK_BONES
+    from humanimation.skeleton import BONE_KEYS
+    cam = Camera.from_focal(1000, (1280, 720))
+    uv = np.full((3, 16, 2), 640.0)
+    args = (uv, np.ones((3, 16)), cam, Skeleton.from_height(1.7), 30.0, 2.0, False, 25.0)
+    known = _Problem(*args, KNOWN_LENGTH_SIGMA)
+    np.testing.assert_allclose(known.scale_weights, np.full(len(BONE_KEYS), 1 / len(BONE_KEYS)))
+    height = _Problem(*args, LENGTH_PRIOR_SIGMA)
+    w = dict(zip(BONE_KEYS, height.scale_weights))
+    assert sum(w.values()) == pytest.approx(1.0)
+    for trunk in TRUNK_BONES:
+        assert w[trunk] == pytest.approx(w["right_hip-right_knee"] / 9)
