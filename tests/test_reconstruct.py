@@ -241,19 +241,19 @@ def test_every_method_refuses_input_it_cannot_reconstruct(walk, method):
                     method=method)
 
 
-def test_acceleration_scale_weights_each_bone_by_its_prior():
-    # Bone lengths given (equal priors): the plain mean of log lengths.  Only a height: the loose
-    # trunk bones weigh (0.10 / 0.30)^2 = 1/9 of a limb, so growing one of them into depth cannot
-    # buy cheaper accelerations.
-    from humanimation.refine.sequence import KNOWN_LENGTH_SIGMA, LENGTH_PRIOR_SIGMA, TRUNK_BONES
-    from humanimation.skeleton import BONE_KEYS
+def test_acceleration_scale_follows_the_whole_body_not_one_bone():
+    # The accelerations' unit: it scales with the body grown as a whole (moving along the rays:
+    # shrinking toward the camera is not free), but growing one or a few bones (into depth)
+    # does not move it, so it cannot buy cheaper accelerations.
     cam = Camera.from_focal(1000, (1280, 720))
-    uv = np.full((3, 16, 2), 640.0)
-    args = (uv, np.ones((3, 16)), cam, Skeleton.from_height(1.7), 30.0, 2.0, False, 25.0)
-    known = _Problem(*args, KNOWN_LENGTH_SIGMA)
-    np.testing.assert_allclose(known.scale_weights, np.full(len(BONE_KEYS), 1 / len(BONE_KEYS)))
-    height = _Problem(*args, LENGTH_PRIOR_SIGMA)
-    w = dict(zip(BONE_KEYS, height.scale_weights))
-    assert sum(w.values()) == pytest.approx(1.0)
-    for trunk in TRUNK_BONES:
-        assert w[trunk] == pytest.approx(w["right_hip-right_knee"] / 9)
+    prob = _Problem(np.full((3, 16, 2), 640.0), np.ones((3, 16)), cam, Skeleton.from_height(1.7), 30.0, 2.0,
+                    False, 25.0)
+    g0 = prob.g0
+    S0, _ = prob.body_scale(g0)
+    assert S0 == pytest.approx(np.exp(g0.mean()))
+    assert prob.body_scale(g0 + np.log(1.1))[0] == pytest.approx(1.1 * S0)
+    few = g0.copy()
+    few[:5] += 1.0                                   # five bones 2.7 x longer
+    assert prob.body_scale(few)[0] == pytest.approx(S0)
+    S, dlogS = prob.body_scale(g0 + np.linspace(0, 0.15, len(g0)))
+    assert dlogS.sum() == pytest.approx(1.0) and np.count_nonzero(dlogS) == 2    # the two middle bones

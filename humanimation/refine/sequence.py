@@ -104,15 +104,6 @@ class _Problem:
         trunk = np.array([k in TRUNK_BONES for k in BONE_KEYS])
         self.length_sigma = np.where(trunk & (length_sigma >= LENGTH_PRIOR_SIGMA),
                                      TRUNK_PRIOR_SIGMA, length_sigma)
-        # The accelerations are measured in units of the body's scale, the mean log bone length
-        # weighted by each length prior's precision.  A bone can be lengthened almost for free by
-        # turning it into depth, and a larger scale makes every acceleration cheaper; weighted so,
-        # the cheapest way to grow the scale is to grow every bone alike, which the accelerations
-        # do not reward (an unweighted mean let the loose trunk bones grow: walk, yaw 60, 2 px,
-        # height only: chest-neck to 2.9 x its true length).  With equal priors (bone lengths
-        # given) it is the plain mean.
-        precision = 1.0 / np.square(self.length_sigma)
-        self.scale_weights = precision / precision.sum()
         self.N = uv_obs.shape[0]
         self.uv = uv_obs                       # (N, 16, 2) pixels, filled (interpolated where missing)
         self.w = weight                        # (N, 16) reprojection weight (1/px)
@@ -125,6 +116,7 @@ class _Problem:
             g0[BONE_GROUP[b]] += np.log(skeleton_prior.bone_lengths_m[key])
             cnt[BONE_GROUP[b]] += 1
         self.g0 = g0 / cnt
+        self.scale0 = float(np.exp(self.g0.mean()))      # the prior's body scale, metres
         self.dt = 1.0 / fps
         # acceleration per frame^2 relative to the body scale S (~ mean bone length)
         self.accel_rel = accel_m_s2 * self.dt ** 2 / np.exp(self.g0.mean())
@@ -212,6 +204,29 @@ class _Problem:
         self.cols = np.concatenate(cols)
         self.sparsity = sp.csr_matrix((np.ones(len(self.rows)), (self.rows, self.cols)), shape=(self.n_res, self.n_params))
 
+    def body_scale(self, g):
+        """The scale accelerations are measured in: (S metres, d log S / d g (ng,)).
+
+        S = scale0 * exp(median over bones of (g - g0)): it follows the body when
+        the body grows or shrinks as a whole (moving along the rays), so shrinking
+        toward the camera does not make accelerations cheaper; but one bone, or a
+        few, cannot move it.  Any bone can be lengthened almost for free by turning
+        it into depth, and a larger S makes every acceleration cheaper: with the
+        mean instead of the median the fit grew the loosely known bones (walk, yaw
+        60, 2 px, height only: chest-neck 2.85 x its true length, shoulder width
+        1.40 x, forearms 1.40 x; with the median 1.54, 1.07, 1.23 x, their priors
+        1.59, 0.93, 1.20 x).
+        """
+        d = g - self.g0
+        order = np.argsort(d, kind="stable")
+        n = len(d)
+        dlogS = np.zeros(n)
+        if n % 2:
+            dlogS[order[n // 2]] = 1.0
+        else:
+            dlogS[order[n // 2 - 1]] = dlogS[order[n // 2]] = 0.5
+        return self.scale0 * float(np.exp(dlogS @ d)), dlogS
+
     def residuals(self, x, with_jac=False):
         N, J = self.N, NUM_JOINTS
         z, e, g, logf = self.split(x)
@@ -238,8 +253,8 @@ class _Problem:
             if self.estimate_focal:
                 vals.append((np.einsum("tbi,tbi->tb", gradX, dXdf[:, BONE_C])
                              - np.einsum("tbi,tbi->tb", gradX, dXdf[:, BONE_P])).ravel())
-        # 3. accelerations, relative to the body scale S = exp(precision-weighted mean of g)
-        S = np.exp(self.scale_weights @ g)
+        # 3. accelerations, relative to the body scale S (:meth:`body_scale`)
+        S, dlogS = self.body_scale(g)
         scale = 1.0 / (S * self.accel_rel)
         if N >= 3:
             acc = X[2:] - 2 * X[1:-1] + X[:-2]                          # (T, J, 3)
@@ -250,7 +265,7 @@ class _Problem:
                 for k, coef in ((0, 1.0), (1, -2.0), (2, 1.0)):
                     vals.append((coef * scale * dXdz[k:k + T]).ravel())
                     vals.append((coef * scale * dXde[k:k + T]).reshape(-1))
-                vals.append((ra.reshape(-1, 1) * -self.scale_weights).ravel())
+                vals.append((ra.reshape(-1, 1) * -dlogS).ravel())
                 if self.estimate_focal:
                     vals.append((scale * (dXdf[2:] - 2 * dXdf[1:-1] + dXdf[:-2])).ravel())
         # 4. length prior
