@@ -103,13 +103,19 @@ def test_reconstruct_input_errors():
         reconstruct(t, height_m=1.7, camera=Camera.default((100, 100)))
 
 
-def test_knee_limit_pin():
-    # standing: thigh straight down, trunk facing -z (towards an OpenCV camera)
+def _trunk_facing_the_camera():
+    """(X (1, 16, 3) with the key triangle placed 4 m away, facing -z: towards an OpenCV camera; JOINT_INDEX)."""
     X = np.zeros((1, 16, 3))
     J = JOINT_INDEX
     X[0, J["right_shoulder"]] = [-0.2, -0.5, 4.0]
     X[0, J["left_shoulder"]] = [0.2, -0.5, 4.0]
     X[0, J["chest"]] = [0.0, -0.3, 4.0]
+    return X, J
+
+
+def test_knee_limit_pin():
+    # standing: thigh straight down, trunk facing -z (towards an OpenCV camera)
+    X, J = _trunk_facing_the_camera()
     X[0, J["abdomen"]] = [0.0, 0.0, 4.0]
     X[0, J["right_hip"]] = [-0.1, 0.1, 4.0]
     X[0, J["left_hip"]] = [0.1, 0.1, 4.0]
@@ -135,11 +141,7 @@ def test_elbow_hinge_pin():
     # arm hanging at the side, trunk facing -z (the camera); the forearm bent
     # forwards (towards the camera) is flexion, backwards by more than 15
     # degrees is hyperextension
-    X = np.zeros((1, 16, 3))
-    J = JOINT_INDEX
-    X[0, J["right_shoulder"]] = [-0.2, -0.5, 4.0]
-    X[0, J["left_shoulder"]] = [0.2, -0.5, 4.0]
-    X[0, J["chest"]] = [0.0, -0.3, 4.0]
+    X, J = _trunk_facing_the_camera()
     X[0, J["right_elbow"]] = [-0.2, -0.2, 4.0]
     fwd = X[0, J["right_elbow"]] + 0.25 * np.array([[0.0, np.cos(np.radians(60)), -np.sin(np.radians(60))]])
     assert violation(J["right_wrist"], fwd, X)[0] == 0

@@ -129,9 +129,9 @@ def generic_rig(names, parents, *, source: str = "BVH file", end_sites=None) -> 
     shared = set(_ancestors(parents[index["neck"]], parents))
     for side in ("right", "left"):
         shared &= set(_ancestors(index[f"{side}_shoulder"], parents))
-    if not shared or root == max(shared, key=lambda i: len(_ancestors(i, parents))):
+    anchor = max(shared, key=lambda i: len(_ancestors(i, parents))) if shared else root
+    if anchor == root:
         raise InputError(f"{source}: the shoulders and the neck hang from no spine joint above the root")
-    anchor = max(shared, key=lambda i: len(_ancestors(i, parents)))
     for canon, i in index.items():
         joints[canon] = names[i]
     return RigMapping(
