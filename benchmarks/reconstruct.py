@@ -27,7 +27,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 from humanimation.errors import InputError  # noqa: E402
 from humanimation.metrics import (mpjpe_mm, procrustes_mpjpe_mm, root_relative_mpjpe_mm,  # noqa: E402
                                   wrong_side_fraction)
-from humanimation.mocap.synthetic import load_clip, shared_clip_paths, synthesize  # noqa: E402
+from humanimation.mocap.synthetic import load_mapped_clip, shared_clip_paths, synthesize  # noqa: E402
 from humanimation.reconstruct import reconstruct  # noqa: E402
 from humanimation.skeleton import KEY_JOINTS  # noqa: E402
 
@@ -53,6 +53,10 @@ def main(argv=None):
     ap.add_argument("--max-frames", type=int, default=0, help="use only the first N frames of each clip")
     ap.add_argument("--height-only", action="store_true",
                     help="give the methods only the subject's height (default: exact bone lengths)")
+    ap.add_argument("--height-from", choices=("rest", "motion"), default="rest",
+                    help="with --height-only: the rig's rest-pose standing height (default; the same for "
+                         "every clip of one subject), or 'motion': the clip's median head-to-ankle "
+                         "height / 0.87 (sessions 1-3; low for crouching clips)")
     ap.add_argument("--no-camera", action="store_true", help="do not give the camera (focal unknown)")
     ap.add_argument("--seed", type=int, default=0)
     args = ap.parse_args(argv)
@@ -62,7 +66,8 @@ def main(argv=None):
     rows = []
     for path in shared_clip_paths():
         frames = slice(0, args.max_frames) if args.max_frames else None
-        joints_world, fps = load_clip(path)
+        mapped = load_mapped_clip(path)
+        joints_world, fps = mapped.joints_world, mapped.fps
         if frames:
             joints_world = joints_world[frames]
         for yaw in [float(y) for y in args.yaw.split(",")]:
@@ -70,7 +75,9 @@ def main(argv=None):
                 case = synthesize(joints_world, fps, yaw_deg=yaw, noise_px=noise,
                                   missing_frac=args.missing, rng=args.seed)
                 height = None
-                if args.height_only:
+                if args.height_only and args.height_from == "rest":
+                    height = mapped.standing_height_m
+                elif args.height_only:
                     head_to_ankle = np.nanmedian(
                         case.joints_cam[:, 0, 1] - 0.5 * (case.joints_cam[:, 12, 1] + case.joints_cam[:, 15, 1]))
                     height = float(abs(head_to_ankle) / 0.87)   # rough standing height from the clip

@@ -91,6 +91,10 @@ _CHEST_DROP = 0.5 * _SHOULDER_WIDTH  # chest sits this far below the shoulder li
 _HIP_WIDTH = 0.11                # hip joint centres (surface breadth ~0.19 H)
 _PELVIS_RISE = 0.06              # abdomen (pelvis centre) above the hip-joint line
 _SHOULDER_TO_HIP = 0.288         # shoulder level to hip level (Winter)
+#: Height of the head joint (head centre, midway between chin 0.870 H and
+#: vertex 1.0 H) above the ankle joint (0.039 H, Winter), as a fraction of the
+#: standing height: a standing pose's head-to-ankle distance / this = its height.
+HEAD_ABOVE_ANKLE_FRACTION = (0.870 + 1.0) / 2 - 0.039
 
 HEIGHT_FRACTIONS: dict[str, float] = {
     "chest-neck": _CHEST_DROP,

@@ -177,14 +177,16 @@ def test_refinement_jacobian_matches_finite_differences():
     rng = np.random.default_rng(0)
     cam = Camera.from_focal(1000, (1280, 720))
     uv = rng.uniform(300, 900, (4, 16, 2))
-    for focal in (False, True):
-        prob = _Problem(uv, np.ones((4, 16)), cam, Skeleton.from_height(1.7), 30.0, 2.0, focal, 25.0)
+    for focal, from_height in ((False, False), (True, False), (False, True), (True, True)):
+        prob = _Problem(uv, np.ones((4, 16)), cam, Skeleton.from_height(1.7), 30.0, 2.0, focal, 25.0,
+                        from_height=from_height)
         x = rng.normal(size=prob.n_params) * 0.1
         x[:prob.nz] += np.log(4.5)
         _, J = prob.residuals(x, with_jac=True)
         J = J.toarray()
         h = 1e-6
-        for i in rng.choice(prob.n_params, 40, replace=False):
+        bones = prob.nz + prob.ne + np.arange(prob.ng)
+        for i in np.concatenate([rng.choice(prob.nz + prob.ne, 40, replace=False), bones]):
             xp, xm = x.copy(), x.copy()
             xp[i] += h
             xm[i] -= h

@@ -31,7 +31,7 @@ from typing import Protocol
 import numpy as np
 
 from ..errors import InputError
-from ..skeleton import JOINT_INDEX, JOINT_NAMES, NUM_JOINTS
+from ..skeleton import HEAD_ABOVE_ANKLE_FRACTION, JOINT_INDEX, JOINT_NAMES, NUM_JOINTS
 
 
 class KinematicClip(Protocol):
@@ -272,6 +272,8 @@ class MappedClip:
     rig : the mapping used
     unit_m : metres per file unit
     unit_name : which unit that is (or "given")
+    standing_height_m : the subject's standing height from the rest pose
+        (:func:`standing_height_m`), metres
     """
 
     joints_world: np.ndarray
@@ -279,6 +281,7 @@ class MappedClip:
     rig: RigMapping
     unit_m: float
     unit_name: str
+    standing_height_m: float
 
 
 def map_clip(clip: KinematicClip, *, rig: RigMapping | None = None, unit_m: float | None = None,
@@ -313,7 +316,22 @@ def map_clip(clip: KinematicClip, *, rig: RigMapping | None = None, unit_m: floa
         out[:, JOINT_INDEX[name]] = p_world[:, clip.index(rig.joints[name])]
     a = clip.index(rig.chest_anchor)
     out[:, JOINT_INDEX["chest"]] = p_world[:, a] + R_world[:, a] @ chest_local(clip, rig)
-    return MappedClip(out * unit_m, clip.fps, rig, float(unit_m), unit_name)
+    return MappedClip(out * unit_m, clip.fps, rig, float(unit_m), unit_name,
+                      standing_height_m(clip, rig, float(unit_m)))
+
+
+def standing_height_m(clip: KinematicClip, rig: RigMapping, unit_m: float) -> float:
+    """The subject's standing height, metres, from the rig's rest pose (standing
+    upright, Y up, as BVH and ASF rest poses are): the head joint's height above
+    the mean of the ankles divided by :data:`~humanimation.skeleton.HEAD_ABOVE_ANKLE_FRACTION`.
+
+    What a user would give as "the person's height"; unlike a height read off
+    the motion it is the same for every clip of one rig, crouching or not.
+    """
+    rest = clip.rest_positions()
+    head = rest[clip.index(rig.joints["head"]), 1]
+    ankles = np.mean([rest[clip.index(rig.joints[f"{s}_ankle"]), 1] for s in ("right", "left")])
+    return float((head - ankles) * unit_m / HEAD_ABOVE_ANKLE_FRACTION)
 
 
 def _detect_or_find(clip: KinematicClip, source: str) -> RigMapping:

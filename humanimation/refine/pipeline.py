@@ -9,7 +9,8 @@ from ..checks import require_key_triangle_seen
 from ..lift.global_choice import lift_global
 from ..skeleton import JOINT_NAMES, Skeleton
 from .butterworth import butterworth_lowpass
-from .sequence import KNOWN_LENGTH_SIGMA, LENGTH_PRIOR_SIGMA, refine_sequence
+from .proportions import lengths_from_projections
+from .sequence import HEIGHT_CHAIN, KNOWN_LENGTH_SIGMA, LENGTH_PRIOR_SIGMA, refine_sequence
 
 #: Floor on the reprojection sigma, pixels (tracks are never better than this).
 MIN_SIGMA_PX = 0.5
@@ -81,9 +82,15 @@ def lift_sequence(uv: np.ndarray, camera: Camera, skeleton_prior: Skeleton, *, f
     if noise_px > SMOOTH_ABOVE_PX and fps > 2.2 * CHOICE_CUTOFF_HZ:
         uv_choose, _ = butterworth_lowpass(uv_filled, fps, cutoff_hz=CHOICE_CUTOFF_HZ)
     X0, gdiag = lift_global(uv_choose, camera, skeleton_prior, fps=fps, overrides=overrides)
+    X0, _ = interpolate_gaps(X0)
+    proportions = None
+    if not lengths_known and np.isfinite(X0).all():
+        # only a height: the proportions from the tracks (:mod:`.proportions`), then the choices again
+        skeleton_prior, proportions = lengths_from_projections(uv_choose, X0, camera, skeleton_prior, HEIGHT_CHAIN)
+        X0, gdiag = lift_global(uv_choose, camera, skeleton_prior, fps=fps, overrides=overrides)
+        X0, _ = interpolate_gaps(X0)
     if progress is not None:
         progress("choices", 1, 1)
-    X0, _ = interpolate_gaps(X0)
     if not np.isfinite(X0).all():
         # a joint never seen in any frame (or hanging from one) cannot be placed:
         # keep the sequence-wide choices and say why the fit was skipped
@@ -97,6 +104,7 @@ def lift_sequence(uv: np.ndarray, camera: Camera, skeleton_prior: Skeleton, *, f
     res = refine_sequence(X0, uv, camera, skeleton_prior, fps=fps, confidence=confidence, sigma_px=sigma_px,
                           estimate_focal=estimate_focal,
                           length_prior_sigma=KNOWN_LENGTH_SIGMA if lengths_known else LENGTH_PRIOR_SIGMA,
+                          from_height=not lengths_known,
                           on_iteration=None if progress is None else (lambda i, n: progress("fit", i, n)))
     X, skeleton, cam = res.joints_cam, res.skeleton, res.camera
     history = [{"round": 0, "solver": res.reason, "evaluations": res.iterations,
@@ -108,6 +116,7 @@ def lift_sequence(uv: np.ndarray, camera: Camera, skeleton_prior: Skeleton, *, f
         "choices_on_lowpassed_tracks": bool(uv_choose is not uv_filled),
         "rounds": history,
         "global_choice": gdiag,
+        "proportions_from_tracks": proportions,
         "estimated_bone_lengths_m": {k: round(v, 4) for k, v in skeleton.bone_lengths_m.items()},
         "estimated_focal_px": float(cam.focal_px),
         "focal_estimated": bool(estimate_focal),

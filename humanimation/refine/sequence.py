@@ -60,6 +60,19 @@ ACCEL_M_S2 = 100.0          # typical joint acceleration, m/s^2 (divided by the 
 
 SYMMETRY_SIGMA = 0.04
 
+#: The bones a standing height is the sum of: ankle to head centre along one
+#: leg (both legs at half weight), the pelvis, the spine, the neck.  Only their
+#: sum is known from a height, not each one: people and rigs differ from the
+#: table bone by bone by 10-25 % (the shared CMU rigs: legs 1.10-1.25 x,
+#: chest-neck 0.6-0.7 x), while the sum is the height (``HEIGHT_CHAIN_SIGMA``).
+HEIGHT_CHAIN: dict[str, float] = {
+    "neck-head": 1.0, "chest-neck": 1.0, "chest-abdomen": 1.0,
+    "abdomen-right_hip": 0.5, "abdomen-left_hip": 0.5,
+    "right_hip-right_knee": 0.5, "left_hip-left_knee": 0.5,
+    "right_knee-right_ankle": 0.5, "left_knee-left_ankle": 0.5,
+}
+HEIGHT_CHAIN_SIGMA = 0.02
+
 GROUP_NAMES: tuple[str, ...] = BONE_KEYS
 BONE_GROUP = np.arange(len(BONE_KEYS))
 #: (right bone, left bone) index pairs for the symmetry prior.
@@ -99,7 +112,7 @@ class RefineResult:
 
 class _Problem:
     def __init__(self, uv_obs, weight, camera, skeleton_prior, fps, sigma_px, estimate_focal, accel_m_s2,
-                 length_sigma=0.08):
+                 length_sigma=0.08, from_height=False):
         # per bone: the trunk's lengths are looser guesses than the limbs' when from a height
         trunk = np.array([k in TRUNK_BONES for k in BONE_KEYS])
         self.length_sigma = np.where(trunk & (length_sigma >= LENGTH_PRIOR_SIGMA),
@@ -117,6 +130,11 @@ class _Problem:
             cnt[BONE_GROUP[b]] += 1
         self.g0 = g0 / cnt
         self.scale0 = float(np.exp(self.g0.mean()))      # the prior's body scale, metres
+        # the standing height's chain (HEIGHT_CHAIN): its summed length is the prior's
+        self.from_height = bool(from_height)
+        self.chain_w = np.array([HEIGHT_CHAIN.get(k, 0.0) for k in GROUP_NAMES])
+        self.chain_idx = np.flatnonzero(self.chain_w)
+        self.log_chain0 = float(np.log(self.chain_w @ np.exp(self.g0)))
         self.dt = 1.0 / fps
         # acceleration per frame^2 relative to the body scale S (~ mean bone length)
         self.accel_rel = accel_m_s2 * self.dt ** 2 / np.exp(self.g0.mean())
@@ -194,6 +212,11 @@ class _Problem:
         ns = len(SYMMETRIC_PAIRS)
         rows.append(np.repeat(r0 + np.arange(ns), 2)); cols.append(gi[SYMMETRIC_PAIRS].ravel())
         r0 += ns
+        # 4c. the standing height's chain
+        if self.from_height:
+            self.r_height = r0
+            rows.append(np.full(len(self.chain_idx), r0)); cols.append(gi[self.chain_idx])
+            r0 += 1
         # 5. focal prior
         if self.estimate_focal:
             self.r_foc = r0
@@ -273,6 +296,10 @@ class _Problem:
         vals.append(np.broadcast_to(1.0 / self.length_sigma, (self.ng,)).copy())
         res.append((g[SYMMETRIC_PAIRS[:, 0]] - g[SYMMETRIC_PAIRS[:, 1]]) / SYMMETRY_SIGMA)
         vals.append(np.tile([1.0 / SYMMETRY_SIGMA, -1.0 / SYMMETRY_SIGMA], len(SYMMETRIC_PAIRS)))
+        if self.from_height:
+            parts = self.chain_w * np.exp(g)
+            res.append(np.array([(np.log(parts.sum()) - self.log_chain0) / HEIGHT_CHAIN_SIGMA]))
+            vals.append(parts[self.chain_idx] / (parts.sum() * HEIGHT_CHAIN_SIGMA))
         # 5. focal prior
         if self.estimate_focal:
             res.append(np.array([(logf - np.log(self.f0)) / FOCAL_PRIOR_SIGMA]))
@@ -294,7 +321,7 @@ def _fill_missing(uv: np.ndarray, init_uv: np.ndarray) -> np.ndarray:
 def refine_sequence(joints_init: np.ndarray, uv: np.ndarray, camera: Camera, skeleton_prior: Skeleton, *,
                     fps: float, confidence: np.ndarray | None = None, sigma_px: float = 2.0,
                     estimate_focal: bool = False, accel_m_s2: float = ACCEL_M_S2,
-                    length_prior_sigma: float = LENGTH_PRIOR_SIGMA,
+                    length_prior_sigma: float = LENGTH_PRIOR_SIGMA, from_height: bool = False,
                     max_iter: int = 6, on_iteration=None) -> RefineResult:
     """Refine a lifted sequence against its tracks.
 
@@ -318,7 +345,7 @@ def refine_sequence(joints_init: np.ndarray, uv: np.ndarray, camera: Camera, ske
     init_uv = camera.project(X0)
     base_uv = _fill_missing(uv, init_uv)
     prob = _Problem(base_uv, w, camera, skeleton_prior, fps, sigma_px, estimate_focal, accel_m_s2,
-                    length_prior_sigma)
+                    length_prior_sigma, from_height)
     # start: ray length of the start joints; offsets that make the start point's pixel
     z0 = np.log(np.linalg.norm(X0, axis=-1))
     e0 = np.where(seen[..., None], np.nan_to_num(init_uv - base_uv), 0.0)

@@ -1,0 +1,85 @@
+"""A person's bone lengths from their tracks and height (``sequence`` method, height only).
+
+A height fixes the body's size, not its proportions: people, and mocap rigs,
+differ from the anthropometric table bone by bone by 10-25 % (the shared CMU
+rigs: legs 1.10-1.25 x the table, chest-neck 0.6-0.7 x).  Started from the
+table's lengths, the near/far choices and the fit settle on a body 5-20 %
+too small and too close (a too-short key triangle is placed too near), and
+the fit does not climb out; started from the true lengths it keeps them.
+
+The tracks tell the proportions: a bone's image is longest when it lies
+parallel to the image plane, where ``|uv_c - uv_p| * Z / f`` is its length,
+and otherwise shorter.  So, with the depths ``Z`` of a first lift (right up
+to the one scale the key triangle's assumed size gives every depth), a high
+percentile over the sequence of that quantity is each bone's length up to
+one common factor; the factor is what makes the standing height's chain
+(:data:`~.sequence.HEIGHT_CHAIN`) as long as the height says.  A bone that
+never lies parallel to the image (the shoulder width in a three-quarter
+view) gives only a lower bound, so no bone is made shorter than
+``FLOOR`` x its table length at that size.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..camera import Camera
+from ..skeleton import BONE_KEYS, BONES, Skeleton
+
+#: The percentile of a bone's image length x depth / focal taken as its length.
+PERCENTILE = 95.0
+#: No bone is made shorter than this fraction of its table length.
+FLOOR = 0.9
+#: The trunk's points lie where each rig or annotator puts them, and the spine
+#: is seen nearly parallel to the image by a level camera: its own length is taken.
+TRUNK_FLOOR = 0.5
+TRUNK_PERCENTILE = 50.0
+TRUNK_BONES = ("chest-abdomen", "chest-neck", "neck-head")
+
+
+def lengths_from_projections(uv: np.ndarray, joints_cam: np.ndarray, camera: Camera, prior: Skeleton,
+                             chain: dict[str, float]) -> tuple[Skeleton, dict]:
+    """Bone lengths with the prior's chain length and the tracks' proportions.
+
+    Parameters
+    ----------
+    uv : (N, 16, 2) pixels (low-passed if noisy; NaN for missing)
+    joints_cam : (N, 16, 3) metres, camera frame: a first lift (its depths are used)
+    camera : intrinsics the lift used
+    prior : the table's lengths for the person's height
+    chain : weight per bone key of the height's chain
+
+    Returns
+    -------
+    (skeleton, diagnostics) : diagnostics give per bone the ratio to the prior
+        and whether the floor set it.
+    """
+    f = camera.focal_px
+    seen = {}
+    for (p, c), key in zip(BONES, BONE_KEYS):
+        depth = 0.5 * (joints_cam[:, p, 2] + joints_cam[:, c, 2])
+        length = np.linalg.norm(uv[:, c] - uv[:, p], axis=-1) * depth / f
+        length = length[np.isfinite(length)]
+        q = TRUNK_PERCENTILE if key in TRUNK_BONES else PERCENTILE
+        seen[key] = float(np.percentile(length, q)) if length.size else np.nan
+    L0 = prior.bone_lengths_m
+    floor = {b: TRUNK_FLOOR if b in TRUNK_BONES else FLOOR for b in BONE_KEYS}
+    # one common factor k: the chain of k * seen (floored at FLOOR * the prior) is the prior's chain
+    target = sum(w * L0[k] for k, w in chain.items())
+
+    def lengths(k):
+        return {b: max(k * seen[b], floor[b] * k * L0[b]) if np.isfinite(seen[b]) else k * L0[b] for b in BONE_KEYS}
+
+    lo, hi = 0.2, 5.0
+    for _ in range(60):                     # the chain grows monotonically with k: bisection
+        mid = np.sqrt(lo * hi)
+        if sum(w * lengths(mid)[b] for b, w in chain.items()) < target:
+            lo = mid
+        else:
+            hi = mid
+    diag_k = float(np.sqrt(lo * hi))
+    out = lengths(diag_k)
+    diag = {"scale": round(float(np.sqrt(lo * hi)), 4),
+            "ratio_to_table": {b: round(out[b] / L0[b], 3) for b in BONE_KEYS},
+            "floored": [b for b in BONE_KEYS if not np.isfinite(seen[b]) or out[b] <= floor[b] * diag_k * L0[b] * (1 + 1e-9)]}
+    return Skeleton(out), diag
