@@ -18,6 +18,7 @@ MIN_SIGMA_PX = 0.5
 #: CHOICE_CUTOFF_HZ (Butterworth, zero lag) before the near/far choices.
 SMOOTH_ABOVE_PX = 0.5
 CHOICE_CUTOFF_HZ = 6.0
+PROPORTION_ROUNDS = 1
 
 
 def interpolate_gaps(a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -84,9 +85,12 @@ def lift_sequence(uv: np.ndarray, camera: Camera, skeleton_prior: Skeleton, *, f
     X0, gdiag = lift_global(uv_choose, camera, skeleton_prior, fps=fps, overrides=overrides)
     X0, _ = interpolate_gaps(X0)
     proportions = None
-    if not lengths_known and np.isfinite(X0).all():
+    table = skeleton_prior
+    for _ in range(PROPORTION_ROUNDS if not lengths_known else 0):
+        if not np.isfinite(X0).all():
+            break
         # only a height: the proportions from the tracks (:mod:`.proportions`), then the choices again
-        skeleton_prior, proportions = lengths_from_projections(uv_choose, X0, camera, skeleton_prior, HEIGHT_CHAIN)
+        skeleton_prior, proportions = lengths_from_projections(uv_choose, X0, camera, table, HEIGHT_CHAIN)
         X0, gdiag = lift_global(uv_choose, camera, skeleton_prior, fps=fps, overrides=overrides)
         X0, _ = interpolate_gaps(X0)
     if progress is not None:

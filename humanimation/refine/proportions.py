@@ -10,13 +10,19 @@ the fit does not climb out; started from the true lengths it keeps them.
 The tracks tell the proportions: a bone's image is longest when it lies
 parallel to the image plane, where ``|uv_c - uv_p| * Z / f`` is its length,
 and otherwise shorter.  So, with the depths ``Z`` of a first lift (right up
-to the one scale the key triangle's assumed size gives every depth), a high
+to the one scale the key triangle's assumed size gives every depth), a
 percentile over the sequence of that quantity is each bone's length up to
 one common factor; the factor is what makes the standing height's chain
-(:data:`~.sequence.HEIGHT_CHAIN`) as long as the height says.  A bone that
-never lies parallel to the image (the shoulder width in a three-quarter
-view) gives only a lower bound, so no bone is made shorter than
-``FLOOR`` x its table length at that size.
+(:data:`~.sequence.HEIGHT_CHAIN`) as long as the height says.  The 80th
+percentile, not the maximum: the first lift's depths are wrong where its
+choices are, and noise lengthens images (benchmarks/reconstruct.py, height
+only, 2 px, mean root-relative MPJPE over the 8 cases: 98th percentile
+95 mm, 95th 92, 90th 87, 80th 84, 70th 96, median 95).  A bone that never
+lies parallel to the image (the shoulder width in a three-quarter view)
+gives only a lower bound, so no bone is taken shorter than ``FLOOR`` x its
+table length (at the common scale); the trunk's bones, whose points every
+rig places differently and which a level camera sees nearly parallel, take
+their median image length with a low floor.
 """
 
 from __future__ import annotations
@@ -27,7 +33,7 @@ from ..camera import Camera
 from ..skeleton import BONE_KEYS, BONES, Skeleton
 
 #: The percentile of a bone's image length x depth / focal taken as its length.
-PERCENTILE = 95.0
+PERCENTILE = 80.0
 #: No bone is made shorter than this fraction of its table length.
 FLOOR = 0.9
 #: The trunk's points lie where each rig or annotator puts them, and the spine
@@ -64,22 +70,13 @@ def lengths_from_projections(uv: np.ndarray, joints_cam: np.ndarray, camera: Cam
         seen[key] = float(np.percentile(length, q)) if length.size else np.nan
     L0 = prior.bone_lengths_m
     floor = {b: TRUNK_FLOOR if b in TRUNK_BONES else FLOOR for b in BONE_KEYS}
-    # one common factor k: the chain of k * seen (floored at FLOOR * the prior) is the prior's chain
-    target = sum(w * L0[k] for k, w in chain.items())
-
-    def lengths(k):
-        return {b: max(k * seen[b], floor[b] * k * L0[b]) if np.isfinite(seen[b]) else k * L0[b] for b in BONE_KEYS}
-
-    lo, hi = 0.2, 5.0
-    for _ in range(60):                     # the chain grows monotonically with k: bisection
-        mid = np.sqrt(lo * hi)
-        if sum(w * lengths(mid)[b] for b, w in chain.items()) < target:
-            lo = mid
-        else:
-            hi = mid
-    diag_k = float(np.sqrt(lo * hi))
-    out = lengths(diag_k)
-    diag = {"scale": round(float(np.sqrt(lo * hi)), 4),
+    # each bone: what the tracks show, at least its floor x its table length
+    # (the table's where it is never seen); all then scaled by the one factor k
+    # that gives the height's chain the table's summed length
+    unit = {b: max(seen[b], floor[b] * L0[b]) if np.isfinite(seen[b]) else L0[b] for b in BONE_KEYS}
+    k = sum(w * L0[b] for b, w in chain.items()) / sum(w * unit[b] for b, w in chain.items())
+    out = {b: k * unit[b] for b in BONE_KEYS}
+    diag = {"scale": float(k),
             "ratio_to_table": {b: round(out[b] / L0[b], 3) for b in BONE_KEYS},
-            "floored": [b for b in BONE_KEYS if not np.isfinite(seen[b]) or out[b] <= floor[b] * diag_k * L0[b] * (1 + 1e-9)]}
+            "floored": [b for b in BONE_KEYS if unit[b] != seen[b]]}
     return Skeleton(out), diag

@@ -1,0 +1,78 @@
+"""Bone proportions from tracks and a height (refine/proportions.py), and the rest-pose height."""
+
+import numpy as np
+import pytest
+
+from humanimation.metrics import root_relative_mpjpe_mm
+from humanimation.mocap.synthetic import load_mapped_clip, shared_data_dir, synthesize
+from humanimation.reconstruct import reconstruct
+from humanimation.refine.proportions import FLOOR, lengths_from_projections
+from humanimation.refine.sequence import HEIGHT_CHAIN
+from humanimation.skeleton import BONE_KEYS, HEAD_ABOVE_ANKLE_FRACTION, JOINT_INDEX, Skeleton
+
+
+@pytest.fixture(scope="module")
+def walk():
+    m = load_mapped_clip(shared_data_dir() / "mocap/cmu_02_01_walk.bvh", frames=slice(0, 150))
+    return m
+
+
+def _chain(lengths):
+    return sum(w * lengths[k] for k, w in HEIGHT_CHAIN.items())
+
+
+def test_standing_height_is_the_rest_pose_head_above_the_ankles(walk):
+    # the CMU rig stands 1.348 m (head joint) above its floor, the ankles ~0.034 m
+    assert walk.standing_height_m == pytest.approx((1.348 - 0.034) / HEAD_ABOVE_ANKLE_FRACTION, rel=0.01)
+    assert HEAD_ABOVE_ANKLE_FRACTION == pytest.approx(0.896)
+    # the same subject in another clip of the same rig: the same height
+    dance = load_mapped_clip(shared_data_dir() / "mocap/cmu_05_06_dance.bvh", frames=slice(0, 2))
+    assert dance.standing_height_m == pytest.approx(walk.standing_height_m, rel=1e-9)
+
+
+def test_proportions_come_from_the_tracks_and_the_size_from_the_height(walk):
+    case = synthesize(walk.joints_world, walk.fps, yaw_deg=0.0)
+    table = Skeleton.from_height(walk.standing_height_m)
+    true = case.skeleton.bone_lengths_m
+    # this rig is far from the table: legs ~15 % longer, chest-neck ~30 % shorter
+    assert true["right_hip-right_knee"] / table.bone_lengths_m["right_hip-right_knee"] > 1.12
+    assert true["chest-neck"] / table.bone_lengths_m["chest-neck"] < 0.75
+    # depths off by one common factor (what a first lift on the table's key triangle gives)
+    est, diag = lengths_from_projections(case.uv_true, 0.9 * case.joints_cam, case.camera, table, HEIGHT_CHAIN)
+    L = est.bone_lengths_m
+    assert _chain(L) == pytest.approx(_chain(table.bone_lengths_m), rel=1e-6)    # the height's size
+    # proportions: each leg bone and upper arm against the thigh, as in the truth, within 6 %
+    for key in ("right_knee-right_ankle", "left_hip-left_knee", "right_shoulder-right_elbow", "chest-neck"):
+        got = L[key] / L["right_hip-right_knee"]
+        want = true[key] / true["right_hip-right_knee"]
+        assert got == pytest.approx(want, rel=0.06), key
+    assert diag["scale"] == pytest.approx(1 / 0.9 * _chain(table.bone_lengths_m) / _chain(true), rel=0.06)
+
+
+def test_a_bone_never_seen_keeps_the_table_proportion_and_none_falls_below_the_floor(walk):
+    case = synthesize(walk.joints_world, walk.fps, yaw_deg=0.0)
+    table = Skeleton.from_height(walk.standing_height_m)
+    uv = case.uv_true.copy()
+    uv[:, JOINT_INDEX["left_wrist"]] = np.nan
+    # the right forearm seen only end-on: its image is a point
+    uv[:, JOINT_INDEX["right_wrist"]] = uv[:, JOINT_INDEX["right_elbow"]]
+    est, diag = lengths_from_projections(uv, case.joints_cam, case.camera, table, HEIGHT_CHAIN)
+    k = diag["scale"]
+    L, L0 = est.bone_lengths_m, table.bone_lengths_m
+    assert L["left_elbow-left_wrist"] == pytest.approx(k * L0["left_elbow-left_wrist"])
+    assert L["right_elbow-right_wrist"] == pytest.approx(FLOOR * k * L0["right_elbow-right_wrist"])
+    assert {"left_elbow-left_wrist", "right_elbow-right_wrist"} <= set(diag["floored"])
+    assert all(L[b] >= 0.5 * k * L0[b] * (1 - 1e-9) for b in BONE_KEYS)
+
+
+def test_height_only_reconstruction_finds_the_rigs_proportions(walk):
+    case = synthesize(walk.joints_world, walk.fps, yaw_deg=0.0, noise_px=2.0, rng=0)
+    m = reconstruct(case.tracks, camera=case.camera, height_m=walk.standing_height_m)
+    d = m.diagnostics["proportions_from_tracks"]
+    assert d is not None and d["ratio_to_table"]["right_hip-right_knee"] > 1.0
+    # measured: 150 frames of this walk, yaw 0, 2 px: 66 mm with the proportions
+    # from the tracks, 168 mm (400 frames) with the table's
+    assert root_relative_mpjpe_mm(m.joints_cam, case.joints_cam) < 90.0
+    # and given the true lengths nothing is re-estimated
+    m2 = reconstruct(case.tracks, camera=case.camera, skeleton=case.skeleton)
+    assert m2.diagnostics["proportions_from_tracks"] is None
