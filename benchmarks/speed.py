@@ -6,7 +6,11 @@ and 10 000 frames.  Printed: CPU seconds (process time, so other load on
 the machine matters less) and frames per CPU second, start-up excluded (each
 method first runs once on 50 frames).
 
-    python benchmarks/speed.py [--methods seed,global,sequence] [--lengths 100,1000,10000]
+    python benchmarks/speed.py [--methods seed,global,sequence] [--lengths 100,1000,10000] [--height-only]
+
+``--height-only`` gives the methods the subject's standing height instead of
+the bone lengths (the ``sequence`` method then also estimates the
+proportions: one more round of choices).
 """
 
 from __future__ import annotations
@@ -20,7 +24,7 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from humanimation.mocap.synthetic import load_clip, shared_data_dir, synthesize  # noqa: E402
+from humanimation.mocap.synthetic import load_mapped_clip, shared_data_dir, synthesize  # noqa: E402
 from humanimation.reconstruct import reconstruct  # noqa: E402
 
 
@@ -28,8 +32,13 @@ def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--methods", default="seed,global,sequence")
     ap.add_argument("--lengths", default="100,1000,10000")
+    ap.add_argument("--height-only", action="store_true", help="give the standing height, not the bone lengths")
     args = ap.parse_args(argv)
-    X, fps = load_clip(shared_data_dir() / "mocap/cmu_02_01_walk.bvh")
+    clip = load_mapped_clip(shared_data_dir() / "mocap/cmu_02_01_walk.bvh")
+    X, fps = clip.joints_world, clip.fps
+
+    def person(case):
+        return {"height_m": clip.standing_height_m} if args.height_only else {"skeleton": case.skeleton}
     lengths = [int(n) for n in args.lengths.split(",")]
     loop = np.concatenate([X, X[::-1]])
     long = np.concatenate([loop] * (max(lengths) // len(loop) + 1))
@@ -37,12 +46,12 @@ def main(argv=None):
     # start-up excluded: one short run of each method first (imports, first-call set-up)
     warm = synthesize(long[:50], fps, yaw_deg=60, noise_px=2.0, rng=1)
     for m in args.methods.split(","):
-        reconstruct(warm.tracks, camera=warm.camera, skeleton=warm.skeleton, method=m)
+        reconstruct(warm.tracks, camera=warm.camera, method=m, **person(warm))
     for m in args.methods.split(","):
         for n in lengths:
             case = synthesize(long[:n], fps, yaw_deg=60, noise_px=2.0, rng=0)
             t0 = time.process_time()
-            reconstruct(case.tracks, camera=case.camera, skeleton=case.skeleton, method=m)
+            reconstruct(case.tracks, camera=case.camera, method=m, **person(case))
             dt = time.process_time() - t0
             print(f"{m:<10} {n:>7} {dt:>8.2f} {n / dt:>13.0f}", flush=True)
 

@@ -225,7 +225,19 @@ class _Problem:
         self.n_res = r0
         self.rows = np.concatenate(rows)
         self.cols = np.concatenate(cols)
-        self.sparsity = sp.csr_matrix((np.ones(len(self.rows)), (self.rows, self.cols)), shape=(self.n_res, self.n_params))
+        # the Jacobian's entries in column-major (CSC) order, found once: each
+        # evaluation then only permutes its values (no sort, no duplicate search)
+        self.csc_order = np.lexsort((self.rows, self.cols))
+        if np.any((np.diff(self.cols[self.csc_order]) == 0) & (np.diff(self.rows[self.csc_order]) == 0)):
+            raise AssertionError("the Jacobian structure lists an entry twice")
+        self.csc_indices = self.rows[self.csc_order].astype(np.int32)
+        self.csc_indptr = np.concatenate([[0], np.cumsum(np.bincount(self.cols, minlength=self.n_params))]).astype(np.int32)
+        self.sparsity = self._csc(np.ones(len(self.rows)))
+
+    def _csc(self, vals):
+        """The Jacobian (n_res, n_params) from its values in structure order."""
+        return sp.csc_matrix((vals[self.csc_order], self.csc_indices, self.csc_indptr),
+                             shape=(self.n_res, self.n_params))
 
     def body_scale(self, g):
         """The scale accelerations are measured in: (S metres, d log S / d g (ng,)).
@@ -307,8 +319,7 @@ class _Problem:
         r = np.concatenate(res)
         if not with_jac:
             return r
-        v = np.concatenate(vals)
-        return r, sp.csr_matrix((v, (self.rows, self.cols)), shape=(self.n_res, self.n_params))
+        return r, self._csc(np.concatenate(vals))
 
 
 def _fill_missing(uv: np.ndarray, init_uv: np.ndarray) -> np.ndarray:

@@ -124,12 +124,14 @@ def _solve_banded_lm(fun, x0, *, local_order: np.ndarray, global_idx: np.ndarray
     r, J = fun(x)
     w, cost = _robust(r, robust_rows, f_scale)
     lam = lam0
+    nu = 2.0
     it = 0
     reason = "maximum iterations reached"
     success = False
     for it in range(1, max_iter + 1):
-        Jw = sp.diags(w) @ J
-        Jl = Jw[:, local_order].tocsc()
+        J = sp.csc_matrix(J)                             # no copy when it is one
+        Jw = sp.csc_matrix((J.data * w[J.indices], J.indices, J.indptr), shape=J.shape)
+        Jl = Jw[:, local_order]
         Jg = Jw[:, global_idx].toarray() if ng else np.zeros((Jw.shape[0], 0))
         rw = w * r
         band0 = _lower_band(Jl.T @ Jl, nl, bandwidth)
@@ -165,13 +167,21 @@ def _solve_banded_lm(fun, x0, *, local_order: np.ndarray, global_idx: np.ndarray
             x_new = x + step
             r_new, J_new = fun(x_new)
             w_new, cost_new = _robust(r_new, robust_rows, f_scale)
+            # the decrease the (reweighted) linear model predicted: ½|rw|² - ½|rw + Jw step|²
+            predicted = -(rw @ (Jw @ step)) - 0.5 * np.sum((Jw @ step) ** 2)
             if np.isfinite(cost_new) and cost_new < cost:
                 rel = (cost - cost_new) / max(cost, 1e-300)
+                rho = (cost - cost_new) / predicted if predicted > 0 else 1.0
                 x, r, J, w, cost = x_new, r_new, J_new, w_new, cost_new
-                lam = max(lam / 3, 1e-9)
+                # Nielsen's update (Madsen, Nielsen & Tingleff 2004, "Methods for
+                # non-linear least squares problems", sec. 3.2): damping follows the
+                # gain ratio, so it stops oscillating between accepted and rejected steps
+                lam = max(lam * max(1 / 3, 1 - (2 * min(rho, 1.0) - 1) ** 3), 1e-9)
+                nu = 2.0
                 improved = True
                 break
-            lam *= 4
+            lam *= nu
+            nu *= 2
         if on_iteration is not None:
             on_iteration(it, max_iter)
         if not improved:
