@@ -124,7 +124,6 @@ def _solve_banded_lm(fun, x0, *, local_order: np.ndarray, global_idx: np.ndarray
     r, J = fun(x)
     w, cost = _robust(r, robust_rows, f_scale)
     lam = lam0
-    nu = 2.0
     it = 0
     reason = "maximum iterations reached"
     success = False
@@ -167,21 +166,13 @@ def _solve_banded_lm(fun, x0, *, local_order: np.ndarray, global_idx: np.ndarray
             x_new = x + step
             r_new, J_new = fun(x_new)
             w_new, cost_new = _robust(r_new, robust_rows, f_scale)
-            # the decrease the (reweighted) linear model predicted: ½|rw|² - ½|rw + Jw step|²
-            predicted = -(rw @ (Jw @ step)) - 0.5 * np.sum((Jw @ step) ** 2)
             if np.isfinite(cost_new) and cost_new < cost:
                 rel = (cost - cost_new) / max(cost, 1e-300)
-                rho = (cost - cost_new) / predicted if predicted > 0 else 1.0
                 x, r, J, w, cost = x_new, r_new, J_new, w_new, cost_new
-                # Nielsen's update (Madsen, Nielsen & Tingleff 2004, "Methods for
-                # non-linear least squares problems", sec. 3.2): damping follows the
-                # gain ratio, so it stops oscillating between accepted and rejected steps
-                lam = max(lam * max(1 / 3, 1 - (2 * min(rho, 1.0) - 1) ** 3), 1e-9)
-                nu = 2.0
+                lam = max(lam / 3, 1e-9)
                 improved = True
                 break
-            lam *= nu
-            nu *= 2
+            lam *= 4
         if on_iteration is not None:
             on_iteration(it, max_iter)
         if not improved:
