@@ -6,7 +6,7 @@ import pytest
 from humanimation.metrics import root_relative_mpjpe_mm
 from humanimation.mocap.synthetic import load_mapped_clip, shared_data_dir, synthesize
 from humanimation.reconstruct import reconstruct
-from humanimation.refine.proportions import FLOOR, lengths_from_projections
+from humanimation.refine.proportions import FLOOR, key_triangle_depth_m, lengths_from_projections
 from humanimation.refine.sequence import HEIGHT_CHAIN
 from humanimation.skeleton import BONE_KEYS, HEAD_ABOVE_ANKLE_FRACTION, JOINT_INDEX, Skeleton
 
@@ -37,8 +37,9 @@ def test_proportions_come_from_the_tracks_and_the_size_from_the_height(walk):
     # this rig is far from the table: legs ~15 % longer, chest-neck ~30 % shorter
     assert true["right_hip-right_knee"] / table.bone_lengths_m["right_hip-right_knee"] > 1.12
     assert true["chest-neck"] / table.bone_lengths_m["chest-neck"] < 0.75
-    # depths off by one common factor (what a first lift on the table's key triangle gives)
-    est, diag = lengths_from_projections(case.uv_true, 0.9 * case.joints_cam, case.camera, table, HEIGHT_CHAIN)
+    # the body's depth off by one common factor (what P3P on the table's key triangle gives)
+    depth = 0.9 * case.joints_cam[:, JOINT_INDEX["chest"], 2]
+    est, diag = lengths_from_projections(case.uv_true, depth, case.camera, table, HEIGHT_CHAIN)
     L = est.bone_lengths_m
     assert _chain(L) == pytest.approx(_chain(table.bone_lengths_m), rel=1e-6)    # the height's size
     # proportions: each leg bone and upper arm against the thigh, as in the truth, within 6 %
@@ -49,6 +50,20 @@ def test_proportions_come_from_the_tracks_and_the_size_from_the_height(walk):
     assert diag["scale"] == pytest.approx(1 / 0.9 * _chain(table.bone_lengths_m) / _chain(true), rel=0.06)
 
 
+def test_key_triangle_depth_is_the_triangles_distance_and_scales_with_its_size(walk):
+    case = synthesize(walk.joints_world, walk.fps, yaw_deg=60.0)
+    key = [JOINT_INDEX[n] for n in ("right_shoulder", "left_shoulder", "chest")]
+    truth = case.joints_cam[:, key, 2].mean(axis=1)
+    z = key_triangle_depth_m(case.uv_true, case.camera, case.skeleton)
+    assert np.nanmax(np.abs(z / truth - 1)) < 0.02          # measured 1.0 % at worst (the median of the P3P poses)
+    # a triangle assumed 10 % smaller is placed 10 % nearer, every frame
+    small = Skeleton({k: 0.9 * v for k, v in case.skeleton.bone_lengths_m.items()})
+    np.testing.assert_allclose(key_triangle_depth_m(case.uv_true, case.camera, small), 0.9 * z, rtol=1e-6)
+    uv = case.uv_true.copy()
+    uv[5, JOINT_INDEX["chest"]] = np.nan
+    assert np.isnan(key_triangle_depth_m(uv, case.camera, case.skeleton)[5])
+
+
 def test_a_bone_never_seen_keeps_the_table_proportion_and_none_falls_below_the_floor(walk):
     case = synthesize(walk.joints_world, walk.fps, yaw_deg=0.0)
     table = Skeleton.from_height(walk.standing_height_m)
@@ -56,7 +71,8 @@ def test_a_bone_never_seen_keeps_the_table_proportion_and_none_falls_below_the_f
     uv[:, JOINT_INDEX["left_wrist"]] = np.nan
     # the right forearm seen only end-on: its image is a point
     uv[:, JOINT_INDEX["right_wrist"]] = uv[:, JOINT_INDEX["right_elbow"]]
-    est, diag = lengths_from_projections(uv, case.joints_cam, case.camera, table, HEIGHT_CHAIN)
+    est, diag = lengths_from_projections(uv, case.joints_cam[:, JOINT_INDEX["chest"], 2], case.camera, table,
+                                         HEIGHT_CHAIN)
     k = diag["scale"]
     L, L0 = est.bone_lengths_m, table.bone_lengths_m
     assert L["left_elbow-left_wrist"] == pytest.approx(k * L0["left_elbow-left_wrist"])

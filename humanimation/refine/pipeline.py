@@ -9,7 +9,7 @@ from ..checks import require_key_triangle_seen
 from ..lift.global_choice import lift_global
 from ..skeleton import JOINT_NAMES, Skeleton
 from .butterworth import butterworth_lowpass
-from .proportions import lengths_from_projections
+from .proportions import key_triangle_depth_m, lengths_from_projections
 from .sequence import HEIGHT_CHAIN, KNOWN_LENGTH_SIGMA, LENGTH_PRIOR_SIGMA, refine_sequence
 
 #: Floor on the reprojection sigma, pixels (tracks are never better than this).
@@ -18,7 +18,6 @@ MIN_SIGMA_PX = 0.5
 #: CHOICE_CUTOFF_HZ (Butterworth, zero lag) before the near/far choices.
 SMOOTH_ABOVE_PX = 0.5
 CHOICE_CUTOFF_HZ = 6.0
-PROPORTION_ROUNDS = 1
 
 
 def interpolate_gaps(a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -82,17 +81,14 @@ def lift_sequence(uv: np.ndarray, camera: Camera, skeleton_prior: Skeleton, *, f
     uv_choose = uv_filled
     if noise_px > SMOOTH_ABOVE_PX and fps > 2.2 * CHOICE_CUTOFF_HZ:
         uv_choose, _ = butterworth_lowpass(uv_filled, fps, cutoff_hz=CHOICE_CUTOFF_HZ)
+    proportions = None
+    if not lengths_known:
+        # only a height: the proportions from the tracks (:mod:`.proportions`) before the choices
+        depth_m = key_triangle_depth_m(uv_choose, camera, skeleton_prior)
+        skeleton_prior, proportions = lengths_from_projections(uv_choose, depth_m, camera, skeleton_prior,
+                                                               HEIGHT_CHAIN)
     X0, gdiag = lift_global(uv_choose, camera, skeleton_prior, fps=fps, overrides=overrides)
     X0, _ = interpolate_gaps(X0)
-    proportions = None
-    table = skeleton_prior
-    for _ in range(PROPORTION_ROUNDS if not lengths_known else 0):
-        if not np.isfinite(X0).all():
-            break
-        # only a height: the proportions from the tracks (:mod:`.proportions`), then the choices again
-        skeleton_prior, proportions = lengths_from_projections(uv_choose, X0, camera, table, HEIGHT_CHAIN)
-        X0, gdiag = lift_global(uv_choose, camera, skeleton_prior, fps=fps, overrides=overrides)
-        X0, _ = interpolate_gaps(X0)
     if progress is not None:
         progress("choices", 1, 1)
     if not np.isfinite(X0).all():

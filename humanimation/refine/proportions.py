@@ -9,8 +9,9 @@ the fit does not climb out; started from the true lengths it keeps them.
 
 The tracks tell the proportions: a bone's image is longest when it lies
 parallel to the image plane, where ``|uv_c - uv_p| * Z / f`` is its length,
-and otherwise shorter.  So, with the depths ``Z`` of a first lift (right up
-to the one scale the key triangle's assumed size gives every depth), a
+and otherwise shorter.  So, with the body's depth ``Z`` per frame (the key
+triangle's, by P3P on the table's triangle: right up to the one scale the
+triangle's assumed size gives every depth), a
 percentile over the sequence of that quantity is each bone's length up to
 one common factor; the factor is what makes the standing height's chain
 (:data:`~.sequence.HEIGHT_CHAIN`) as long as the height says.  The 80th
@@ -29,8 +30,9 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..calibrate.p3p import key_triangle_poses
 from ..camera import Camera
-from ..skeleton import BONE_KEYS, BONES, Skeleton
+from ..skeleton import BONE_KEYS, BONES, KEY_JOINTS, Skeleton
 
 #: The percentile of a bone's image length x depth / focal taken as its length.
 PERCENTILE = 80.0
@@ -43,28 +45,41 @@ TRUNK_PERCENTILE = 50.0
 TRUNK_BONES = ("chest-abdomen", "chest-neck", "neck-head")
 
 
-def lengths_from_projections(uv: np.ndarray, joints_cam: np.ndarray, camera: Camera, prior: Skeleton,
+def key_triangle_depth_m(uv: np.ndarray, camera: Camera, skeleton: Skeleton) -> np.ndarray:
+    """Shape (N,), metres: each frame's depth of the key triangle's centroid, the
+    median over its P3P poses (they differ in tilt, hardly in distance); NaN
+    where it has none."""
+    poses = key_triangle_poses(uv[:, list(KEY_JOINTS)], np.array(skeleton.key_triangle_m()), camera)
+    z = poses.points_cam[..., 2].mean(axis=-1)                    # (N, 4)
+    z = np.where(poses.valid & np.isfinite(z), z, np.nan)
+    out = np.full(len(z), np.nan)
+    some = np.isfinite(z).any(axis=1)
+    out[some] = np.nanmedian(z[some], axis=1)
+    return out
+
+
+def lengths_from_projections(uv: np.ndarray, depth_m: np.ndarray, camera: Camera, prior: Skeleton,
                              chain: dict[str, float]) -> tuple[Skeleton, dict]:
     """Bone lengths with the prior's chain length and the tracks' proportions.
 
     Parameters
     ----------
     uv : (N, 16, 2) pixels (low-passed if noisy; NaN for missing)
-    joints_cam : (N, 16, 3) metres, camera frame: a first lift (its depths are used)
-    camera : intrinsics the lift used
+    depth_m : (N,) metres: the body's depth per frame (:func:`key_triangle_depth_m`
+        on the prior's key triangle: right up to one common factor); NaN where unknown
+    camera : intrinsics
     prior : the table's lengths for the person's height
     chain : weight per bone key of the height's chain
 
     Returns
     -------
-    (skeleton, diagnostics) : diagnostics give per bone the ratio to the prior
-        and whether the floor set it.
+    (skeleton, diagnostics) : diagnostics give the common factor, per bone the
+        ratio to the prior, and the bones set by their floor (or the table).
     """
     f = camera.focal_px
     seen = {}
     for (p, c), key in zip(BONES, BONE_KEYS):
-        depth = 0.5 * (joints_cam[:, p, 2] + joints_cam[:, c, 2])
-        length = np.linalg.norm(uv[:, c] - uv[:, p], axis=-1) * depth / f
+        length = np.linalg.norm(uv[:, c] - uv[:, p], axis=-1) * depth_m / f
         length = length[np.isfinite(length)]
         q = TRUNK_PERCENTILE if key in TRUNK_BONES else PERCENTILE
         seen[key] = float(np.percentile(length, q)) if length.size else np.nan
