@@ -37,13 +37,16 @@ def _method_parameters(method: str) -> dict:
            "lengthen_scale": g.LENGTHEN_SCALE}
     if method == "sequence":
         from .refine import pipeline as p
+        from .refine import proportions as q
         from .refine import sequence as s
         out.update({"bone_sigma": s.BONE_SIGMA, "key_and_trunk_sigma": s.KEY_SIGMA,
                     "length_prior_sigma": s.LENGTH_PRIOR_SIGMA, "trunk_prior_sigma": s.TRUNK_PRIOR_SIGMA,
                     "known_length_sigma": s.KNOWN_LENGTH_SIGMA, "symmetry_sigma": s.SYMMETRY_SIGMA,
                     "focal_prior_sigma": s.FOCAL_PRIOR_SIGMA, "accel_m_s2": s.ACCEL_M_S2,
                     "robust_scale": s.ROBUST_SCALE, "choice_cutoff_hz": p.CHOICE_CUTOFF_HZ,
-                    "smooth_above_px": p.SMOOTH_ABOVE_PX})
+                    "smooth_above_px": p.SMOOTH_ABOVE_PX, "max_iterations": s.MAX_ITER,
+                    "height_chain_sigma": s.HEIGHT_CHAIN_SIGMA,
+                    "proportion_percentile": q.PERCENTILE, "proportion_floor": q.FLOOR})
     return out
 
 

@@ -13,7 +13,7 @@ from humanimation.metrics import procrustes_mpjpe_mm, root_relative_mpjpe_mm
 from humanimation.mocap.synthetic import load_clip, shared_data_dir, synthesize
 from humanimation.reconstruct import reconstruct
 from humanimation.refine.butterworth import butterworth_lowpass
-from humanimation.refine.sequence import _Problem
+from humanimation.refine.sequence import MAX_ITER, _Problem
 from humanimation.skeleton import JOINT_INDEX, Skeleton
 
 
@@ -217,13 +217,13 @@ def test_progress_reports_the_choices_then_each_fit_iteration():
                 progress=lambda *a: seen.append(a))
     assert seen[0] == ("choices", 1, 1)
     fits = seen[1:]
-    assert fits and all(s == "fit" and t == 6 for s, _, t in fits)
+    assert fits and all(s == "fit" and t == MAX_ITER for s, _, t in fits)
     assert [d for _, d, _ in fits] == list(range(1, len(fits) + 1))
     # the bar takes the same calls and ends full
     with ReconstructionBar(disable=True) as bar:
         for a in seen:
             bar(*a)
-    assert bar.stages == seen and bar._bar.n == bar._bar.total == 7
+    assert bar.stages == seen and bar._bar.n == bar._bar.total == 1 + MAX_ITER
 
 
 @pytest.mark.parametrize("method", ["seed", "global", "sequence"])

@@ -59,6 +59,12 @@ ACCEL_M_S2 = 100.0          # typical joint acceleration, m/s^2 (divided by the 
 
 
 SYMMETRY_SIGMA = 0.04
+#: Levenberg-Marquardt iterations.  The fit is stopped early: after the choices
+#: it mostly smooths, and further iterations were measured to cost accuracy
+#: (benchmarks/reconstruct.py, mean root-relative MPJPE of the 8 cases, 4 / 6 / 8
+#: iterations: height only 2 px 84.4 / 86.4 / 87.8 mm; bone lengths given 2 px
+#: 54.0 / 55.2, exact 2D 34.7 / 33.9; no camera 85.9 / 89.0; 20 % missing 91.1 / 92.2).
+MAX_ITER = 4
 
 #: The bones a standing height is the sum of: ankle to head centre along one
 #: leg (both legs at half weight), the pelvis, the spine, the neck.  Only their
@@ -333,7 +339,7 @@ def refine_sequence(joints_init: np.ndarray, uv: np.ndarray, camera: Camera, ske
                     fps: float, confidence: np.ndarray | None = None, sigma_px: float = 2.0,
                     estimate_focal: bool = False, accel_m_s2: float = ACCEL_M_S2,
                     length_prior_sigma: float = LENGTH_PRIOR_SIGMA, from_height: bool = False,
-                    max_iter: int = 6, on_iteration=None) -> RefineResult:
+                    max_iter: int = MAX_ITER, on_iteration=None) -> RefineResult:
     """Refine a lifted sequence against its tracks.
 
     Parameters
