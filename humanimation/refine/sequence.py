@@ -55,7 +55,15 @@ KNOWN_LENGTH_SIGMA = 0.01      # bone lengths the user measured
 FOCAL_PRIOR_SIGMA = 0.7
 MISSING_SIGMA_PX = 200.0
 ROBUST_SCALE = 1.5          # residuals beyond this many sigmas grow linearly (soft-L1)
-ACCEL_M_S2 = 100.0          # typical joint acceleration, m/s^2 (divided by the body scale ~0.25 m)
+#: Typical joint acceleration, m/s^2 (relative to the body scale ~0.25 m); larger
+#: ones (impacts, fast turns) cost linearly (soft-L1).  Measured (benchmarks/reconstruct.py,
+#: mean root-relative MPJPE of the 8 cases, 4 iterations) with 100 / 50 / 25 / 12.5:
+#: height only 2 px 84.4 / 81.9 / 81.2 / 80.3 mm; lengths given 2 px 54.0 / 51.2 / 49.1 / 48.3,
+#: 5 px 73.7 / 69.2 / 67.3 (25), exact 2D 34.7 / 34.2 / 34.6 (25); on real footage (the
+#: Pose2Sim 2D reference lifted, 60 fps) 100 / 50 / 25: cam01 171 / 167 / 204 (the head
+#: thrown off), cam02 160 / 158 / 150.  50 is kept: the mocap is smooth at 120 fps, and
+#: real motion is not always.
+ACCEL_M_S2 = 50.0
 
 
 SYMMETRY_SIGMA = 0.04
