@@ -9,13 +9,14 @@ with every choice made over the whole sequence instead of frame by frame.
 3. One pose per frame chosen by second-order dynamic programming
    (:func:`.viterbi.viterbi2`): pose consistency + smooth motion of the
    triangle.  A wrong pose early cannot lock in.
-4. Then, group by group down the tree (pelvis; each arm; neck and head;
-   each leg below the hip), the near/far choices of a group's joints made
+4. Then, group by group down the tree (pelvis; neck and head; each leg
+   below the hip; each arm), the near/far choices of a group's joints made
    together (every combination enumerated) the same way: joint limits, a
    soft posture prior, lengthening + smooth acceleration (half of it of the
    camera-frame path, half of the path relative to the group's parent in
    the trunk frame: :func:`_motion_state`), judged at about
-   CHOICE_RATE_HZ.
+   CHOICE_RATE_HZ; when the body walks, the arms also swing in antiphase
+   with their own legs (:func:`gait_thighs`, ``GAIT_W``).
 
 Costs are dimensionless: an acceleration is measured against
 ``ACCEL_SCALE_M_S2 * dt^2`` (noisy tracks are low-passed before, by the
@@ -43,12 +44,81 @@ LENGTHEN_SCALE = 0.05
 #: Joints whose near/far choices are made together, and the order of the groups
 #: (each group's parents are placed by earlier groups or the key triangle).
 _J = {n: i for i, n in enumerate(JOINT_NAMES)}
+#: (The arms come after the legs, for the gait coupling below.)
 GROUP_LEVELS: tuple[tuple[tuple[int, ...], ...], ...] = (
     ((_J["abdomen"], _J["right_hip"], _J["left_hip"]),
-     (_J["right_elbow"], _J["right_wrist"]), (_J["left_elbow"], _J["left_wrist"]),
      (_J["neck"], _J["head"])),
     ((_J["right_knee"], _J["right_ankle"]), (_J["left_knee"], _J["left_ankle"])),
+    ((_J["right_elbow"], _J["right_wrist"]), (_J["left_elbow"], _J["left_wrist"])),
 )
+ARM_LEVEL = 2
+#: Arm-leg coordination in walking and running: each arm swings in antiphase
+#: with the leg on its own side (forward as that leg goes back; Meyns, Bruijn &
+#: Duysens 2013, "The how and why of arm swing during human walking", Gait &
+#: Posture 38(4):555-562, doi:10.1016/j.gaitpost.2013.02.006).  A frontal view
+#: cannot tell an arm's forward swing from its mirror, the legs (decided by the
+#: knee's hinge) can; so, when the body walks -- the pelvis progresses forward
+#: at GAIT_SPEED_M_S or more (median over the clip) and the thighs alternate
+#: (their sagittal angles correlate below GAIT_CORR) -- an arm candidate whose
+#: upper arm swings with its own thigh costs GAIT_W x (arm angle x thigh angle)
+#: / GAIT_SCALE_RAD^2 per frame (both angles about their clip means).
+#: Measured (benchmarks/reconstruct.py, exact 2D, exact lengths, global /
+#: sequence): 02 walk yaw 0 35.3 / 33.0 -> 26.9 / 24.4 mm, yaw 60 29.0 / 29.5 ->
+#: 25.7 / 26.1; the other clips do not walk (the dance's legs alternate, 0.14 m/s)
+#: and are unchanged; at 2 px the walk's thighs from the low-passed tracks do not
+#: alternate clearly enough (correlation +0.3) and nothing changes.
+GAIT_W = 1.0
+GAIT_SCALE_RAD = 10 * np.pi / 180
+GAIT_CORR = -0.3
+GAIT_SPEED_M_S = 0.5
+#: Thighs that move less than this (std of the sagittal angle) do not walk.
+GAIT_MIN_SWING_RAD = 5 * np.pi / 180
+
+
+def _sagittal(d, up, fwd):
+    """Angle of direction(s) ``d`` (..., 3) from straight down toward ``fwd``, radians."""
+    d = d / np.linalg.norm(d, axis=-1, keepdims=True)
+    return np.arctan2(np.einsum("...i,...i", d, fwd), -np.einsum("...i,...i", d, up))
+
+
+def gait_thighs(X: np.ndarray, fps: float, trunk_forward: np.ndarray) -> tuple[np.ndarray | None, dict]:
+    """Whether the body walks, and if so its thighs' swing.
+
+    X : (N, 16, 3) metres, camera frame, with pelvis and legs placed;
+    trunk_forward : (N, 3) unit, the trunk's forward axis.
+
+    Returns ((N, 2) thigh sagittal angles (right, left) about their means,
+    radians, in the pelvis frame -- or None when the body does not walk;
+    and the numbers the decision was made on).
+    """
+    rh, lh, ab = X[:, _J["right_hip"]], X[:, _J["left_hip"]], X[:, _J["abdomen"]]
+    v = np.einsum("ni,ni->n", np.gradient(0.5 * (rh + lh), axis=0) * fps, trunk_forward) if len(X) > 1 else X[:0, 0, 0]
+    speed = float(np.nanmedian(v)) if np.isfinite(v).any() else float("nan")
+    _, up, fwd = body_frame(rh, lh, 0.5 * (rh + lh), ab)
+    h = np.stack([_sagittal(X[:, _J[f"{s}_knee"]] - X[:, _J[f"{s}_hip"]], up, fwd) for s in ("right", "left")], 1)
+    ok = np.isfinite(h).all(axis=1)
+    info = {"forward_speed_m_s": round(speed, 3) if np.isfinite(speed) else None, "applied": False}
+    if ok.sum() < 10:
+        return None, info
+    h = h - h[ok].mean(axis=0)
+    swing = h[ok].std(axis=0)
+    corr = float(np.mean(h[ok, 0] * h[ok, 1]) / max(swing[0] * swing[1], 1e-12))
+    info["thigh_correlation"] = round(corr, 3)
+    if not (np.isfinite(speed) and speed >= GAIT_SPEED_M_S and swing.min() >= GAIT_MIN_SWING_RAD and corr <= GAIT_CORR):
+        return None, info
+    info["applied"] = True
+    return h, info
+
+
+def _gait_cost(cand_elbow, shoulder, trunk_axes, thigh):
+    """(N, C) cost of arm candidates swinging with their own thigh.
+
+    cand_elbow : (N, C, 3) metres; shoulder : (N, 3); trunk_axes : (N, 3, 3)
+    (columns right, up, forward); thigh : (N,) radians about its mean.
+    """
+    a = _sagittal(cand_elbow - shoulder[:, None], trunk_axes[:, None, :, 1], trunk_axes[:, None, :, 2])
+    a = a - np.nanmean(a)
+    return GAIT_W * np.nan_to_num(np.maximum(a * thigh[:, None], 0) / GAIT_SCALE_RAD ** 2)
 
 
 #: Frame rate the near/far choices are judged at.  At higher rates a bounce off
@@ -196,8 +266,16 @@ def lift_global(uv: np.ndarray, camera: Camera, skeleton: Skeleton, *, fps: floa
     overrides = overrides or {}
     decisions = {}
     trunk_axes = np.stack(body_frame(X[:, key[0]], X[:, key[1]], X[:, key[2]]), axis=-1)
-    for level in GROUP_LEVELS:
+    gait_info = {"applied": False}
+    for li, level in enumerate(GROUP_LEVELS):
         per_group = [_group_candidates(g, rays, X, L, w_acc) for g in level]
+        if ARM_LEVEL == li and GAIT_W > 0:        # the legs are placed: does the body walk?
+            thighs, gait_info = gait_thighs(X, fps, trunk_axes[:, :, 2])
+            for g, (cand, unary, _) in zip(level, per_group):
+                if thighs is not None:
+                    side = "right" if g[0] == _J["right_elbow"] else "left"
+                    unary += _gait_cost(cand[:, :, 0], X[:, _J[f"{side}_shoulder"]], trunk_axes,
+                                        thighs[:, 0 if side == "right" else 1])
         K = max(c.shape[1] for c, _, _ in per_group)
         D = max(c.shape[2] * 6 for c, _, _ in per_group)
         Xs = np.full((len(level), N, K, D), np.nan)
@@ -229,5 +307,6 @@ def lift_global(uv: np.ndarray, camera: Camera, skeleton: Skeleton, *, fps: floa
         },
         "accel_scale_m_per_frame2": float(sigma_acc),
         "far_choices_per_joint": {JOINT_NAMES[j]: int(c.sum()) for j, c in decisions.items()},
+        "gait_coupling": gait_info,
     }
     return X, diag
