@@ -21,9 +21,10 @@ only, 2 px, mean root-relative MPJPE over the 8 cases: 98th percentile
 95 mm, 95th 92, 90th 87, 80th 84, 70th 96, median 95).  A bone that never
 lies parallel to the image (the shoulder width in a three-quarter view)
 gives only a lower bound, so no bone is taken shorter than ``FLOOR`` x its
-table length (at the common scale); the trunk's bones, whose points every
-rig places differently and which a level camera sees nearly parallel, take
-their median image length with a low floor.
+table length (at the common scale), and the key triangle keeps the table's
+shape (``KEY_SIDES``); the trunk's bones, whose points every rig places
+differently and which a level camera sees nearly parallel, take their
+median image length with a low floor.
 """
 
 from __future__ import annotations
@@ -42,6 +43,15 @@ FLOOR = 0.9
 #: is seen nearly parallel to the image by a level camera: its own length is taken.
 TRUNK_FLOOR = 0.5
 TRUNK_PERCENTILE = 50.0
+#: The key triangle keeps the table's shape (at the common scale): it is seen
+#: foreshortened in every view but a frontal one, and P3P's tilt is sensitive to
+#: its shape (benchmarks/reconstruct.py, height only, mean of the 8 cases, tracks'
+#: sides floored at 0.9 x the table / the table's shape: 2 px 81.9 / 75.4 mm,
+#: exact 2D 76.3 / 66.1, 5 px 103.4 / 89.8, no camera 82.2 / 76.1, 20 % missing
+#: 87.6 / 79.3; the tracks' sides are better only seen from the front: 02 walk
+#: yaw 0 70 / 101).  Choosing between the two by the choices' pose cost or the
+#: fit's reprojection error was tried: neither tells them apart.
+KEY_SIDES = ("chest-right_shoulder", "chest-left_shoulder", "right_shoulder-left_shoulder")
 TRUNK_BONES = ("chest-abdomen", "chest-neck", "neck-head")
 
 
@@ -89,9 +99,11 @@ def lengths_from_projections(uv: np.ndarray, depth_m: np.ndarray, camera: Camera
     # (the table's where it is never seen); all then scaled by the one factor k
     # that gives the height's chain the table's summed length
     unit = {b: max(seen[b], floor[b] * L0[b]) if np.isfinite(seen[b]) else L0[b] for b in BONE_KEYS}
+    unit.update({b: L0[b] for b in KEY_SIDES})       # the key triangle: the table's shape
     k = sum(w * L0[b] for b, w in chain.items()) / sum(w * unit[b] for b, w in chain.items())
     out = {b: k * unit[b] for b in BONE_KEYS}
     diag = {"scale": float(k),
             "ratio_to_table": {b: round(out[b] / L0[b], 3) for b in BONE_KEYS},
-            "floored": [b for b in BONE_KEYS if unit[b] != seen[b]]}
+            "from_table": [b for b in BONE_KEYS if b in KEY_SIDES or not np.isfinite(seen[b])],
+            "floored": [b for b in BONE_KEYS if b not in KEY_SIDES and np.isfinite(seen[b]) and unit[b] != seen[b]]}
     return Skeleton(out), diag
