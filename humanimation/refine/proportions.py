@@ -37,8 +37,12 @@ from ..skeleton import BONE_KEYS, BONES, KEY_JOINTS, Skeleton
 
 #: The percentile of a bone's image length x depth / focal taken as its length.
 PERCENTILE = 80.0
-#: No bone is made shorter than this fraction of its table length.
-FLOOR = 0.9
+#: No bone is made shorter than this fraction of its table length (at the common
+#: scale).  Measured with the key triangle's table shape (height only, 2 px, mean
+#: of the 8 cases): 1.0 85.1 mm, 0.9 75.4, 0.8 71.3, 0.7 and 0.6 71.2 (no limb
+#: of the shared clips falls below 0.7: every limb lies parallel to the image
+#: at some time); 0.8 keeps a margin for a bone that never does.
+FLOOR = 0.8
 #: The trunk's points lie where each rig or annotator puts them, and the spine
 #: is seen nearly parallel to the image by a level camera: its own length is taken.
 TRUNK_FLOOR = 0.5
