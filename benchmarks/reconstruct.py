@@ -8,7 +8,11 @@ key-triangle pose is wrong (its normal more than 30 degrees from the truth), the
 of joint-frames on the wrong side of their parent, and frames per second.
 
     python benchmarks/reconstruct.py [--methods seed,global] [--yaw 0,60] [--noise 0,2]
-                                     [--max-frames N] [--height-only]
+                                     [--max-frames N] [--height-only [--height-from rest|motion]]
+                                     [--no-camera] [--missing 0.2] [--seed K]
+
+``--height-only`` gives the subject's standing height from the rig's rest
+pose (docs/mocap.md, "Standing height") instead of the exact bone lengths.
 
 Not a test: numbers are for the issue notes.
 """
