@@ -78,10 +78,29 @@ def test_a_bone_never_seen_keeps_the_table_proportion_and_none_falls_below_the_f
     assert L["left_elbow-left_wrist"] == pytest.approx(k * L0["left_elbow-left_wrist"])
     assert L["right_elbow-right_wrist"] == pytest.approx(FLOOR * k * L0["right_elbow-right_wrist"])
     assert diag["floored"] == ["right_elbow-right_wrist"]
-    # the key triangle keeps the table's shape, at the common scale
-    assert set(diag["from_table"]) == {"left_elbow-left_wrist", *KEY_SIDES}
-    for b in KEY_SIDES:
-        assert L[b] == pytest.approx(k * L0[b])
+    assert diag["from_table"] == ["left_elbow-left_wrist"]
+
+
+@pytest.mark.parametrize("yaw, frontal", [(0.0, True), (60.0, False)])
+def test_the_key_triangle_is_the_tracks_only_when_seen_from_the_front(walk, yaw, frontal):
+    case = synthesize(walk.joints_world, walk.fps, yaw_deg=yaw)
+    table = Skeleton.from_height(walk.standing_height_m)
+    depth = key_triangle_depth_m(case.uv_true, case.camera, table)
+    est, diag = lengths_from_projections(case.uv_true, depth, case.camera, table, HEIGHT_CHAIN)
+    L, L0, k = est.bone_lengths_m, table.bone_lengths_m, diag["scale"]
+    width = "right_shoulder-left_shoulder"
+    if frontal:
+        # the tracks' shape: this rig's shoulders are wider for its chest sides than the table's
+        assert not set(KEY_SIDES) & set(diag["from_table"])
+        got = L[width] / L["chest-right_shoulder"]
+        true = case.skeleton.bone_lengths_m
+        assert got == pytest.approx(true[width] / true["chest-right_shoulder"], rel=0.03)
+        assert got > 1.04 * L0[width] / L0["chest-right_shoulder"]
+    else:
+        # seen at 60 degrees the width is foreshortened: the table's shape, at the common scale
+        assert set(KEY_SIDES) <= set(diag["from_table"])
+        for b in KEY_SIDES:
+            assert L[b] == pytest.approx(k * L0[b])
     assert all(L[b] >= 0.5 * k * L0[b] * (1 - 1e-9) for b in BONE_KEYS)
 
 

@@ -47,14 +47,21 @@ FLOOR = 0.8
 #: is seen nearly parallel to the image by a level camera: its own length is taken.
 TRUNK_FLOOR = 0.5
 TRUNK_PERCENTILE = 50.0
-#: The key triangle keeps the table's shape (at the common scale): it is seen
-#: foreshortened in every view but a frontal one, and P3P's tilt is sensitive to
-#: its shape (benchmarks/reconstruct.py, height only, mean of the 8 cases, tracks'
-#: sides floored at 0.9 x the table / the table's shape: 2 px 81.9 / 75.4 mm,
-#: exact 2D 76.3 / 66.1, 5 px 103.4 / 89.8, no camera 82.2 / 76.1, 20 % missing
-#: 87.6 / 79.3; the tracks' sides are better only seen from the front: 02 walk
-#: yaw 0 70 / 101).  Choosing between the two by the choices' pose cost or the
-#: fit's reprojection error was tried: neither tells them apart.
+#: The key triangle keeps the table's shape (at the common scale) unless it was
+#: seen from the front: it is seen foreshortened in every other view, and P3P's
+#: tilt is sensitive to its shape.  Measured (benchmarks/reconstruct.py, height
+#: only, mean of the 8 cases), the tracks' sides floored at 0.9 x the table / the
+#: table's shape: 2 px 81.9 / 75.4 mm, exact 2D 76.3 / 66.1, 5 px 103.4 / 89.8, no
+#: camera 82.2 / 76.1, 20 % missing 87.6 / 79.3 -- but seen from the front the
+#: tracks' shape is right and the table's is not (02 walk yaw 0: 70 / 101).  So
+#: the tracks' triangle is taken when its shoulder width reaches FRONTAL_WIDTH x
+#: the table's in the depth scale the table's triangle sets (seen square-on in
+#: at least a fifth of the frames): table only / this rule, floor 0.8, 2 px
+#: 71.3 / 68.9 (walk yaw 0 100 / 66, dance yaw 0 89 / 99), exact 2D 65.0 / 59.4,
+#: 5 px 90.4 / 87.7, no camera 72.2 / 70.7, 20 % missing 75.5 / 74.0, noise seed 1
+#: 75.3 / 73.5.  Choosing by the choices' pose cost or the fit's reprojection
+#: error was tried: neither tells the two apart.
+FRONTAL_WIDTH = 0.97
 KEY_SIDES = ("chest-right_shoulder", "chest-left_shoulder", "right_shoulder-left_shoulder")
 TRUNK_BONES = ("chest-abdomen", "chest-neck", "neck-head")
 
@@ -103,11 +110,15 @@ def lengths_from_projections(uv: np.ndarray, depth_m: np.ndarray, camera: Camera
     # (the table's where it is never seen); all then scaled by the one factor k
     # that gives the height's chain the table's summed length
     unit = {b: max(seen[b], floor[b] * L0[b]) if np.isfinite(seen[b]) else L0[b] for b in BONE_KEYS}
-    unit.update({b: L0[b] for b in KEY_SIDES})       # the key triangle: the table's shape
+    width = "right_shoulder-left_shoulder"
+    frontal = (all(np.isfinite(seen[b]) for b in KEY_SIDES) and seen[width] >= FRONTAL_WIDTH * L0[width])
+    # the key triangle: the tracks' when seen from the front, else the table's shape
+    unit.update({b: seen[b] if frontal else L0[b] for b in KEY_SIDES})
     k = sum(w * L0[b] for b, w in chain.items()) / sum(w * unit[b] for b, w in chain.items())
     out = {b: k * unit[b] for b in BONE_KEYS}
     diag = {"scale": float(k),
             "ratio_to_table": {b: round(out[b] / L0[b], 3) for b in BONE_KEYS},
-            "from_table": [b for b in BONE_KEYS if b in KEY_SIDES or not np.isfinite(seen[b])],
+            "key_triangle": "seen from the front: the tracks'" if frontal else "the table's shape",
+            "from_table": [b for b in BONE_KEYS if (b in KEY_SIDES and not frontal) or not np.isfinite(seen[b])],
             "floored": [b for b in BONE_KEYS if b not in KEY_SIDES and np.isfinite(seen[b]) and unit[b] != seen[b]]}
     return Skeleton(out), diag
