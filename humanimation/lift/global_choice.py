@@ -73,6 +73,8 @@ GAIT_CORR = -0.3
 GAIT_SPEED_M_S = 0.5
 #: Thighs that move less than this (std of the sagittal angle) do not walk.
 GAIT_MIN_SWING_RAD = 5 * np.pi / 180
+#: Fewer frames than this (with both thighs placed) tell nothing about walking.
+GAIT_MIN_FRAMES = 10
 
 
 def _sagittal(d, up, fwd):
@@ -91,14 +93,17 @@ def gait_thighs(X: np.ndarray, fps: float, trunk_forward: np.ndarray) -> tuple[n
     radians, in the pelvis frame -- or None when the body does not walk;
     and the numbers the decision was made on).
     """
+    info = {"applied": False}
+    if len(X) < GAIT_MIN_FRAMES:
+        return None, info
     rh, lh, ab = X[:, _J["right_hip"]], X[:, _J["left_hip"]], X[:, _J["abdomen"]]
-    v = np.einsum("ni,ni->n", np.gradient(0.5 * (rh + lh), axis=0) * fps, trunk_forward) if len(X) > 1 else X[:0, 0, 0]
+    v = np.einsum("ni,ni->n", np.gradient(0.5 * (rh + lh), axis=0) * fps, trunk_forward)
     speed = float(np.nanmedian(v)) if np.isfinite(v).any() else float("nan")
+    info["forward_speed_m_s"] = round(speed, 3) if np.isfinite(speed) else None
     _, up, fwd = body_frame(rh, lh, 0.5 * (rh + lh), ab)
     h = np.stack([_sagittal(X[:, _J[f"{s}_knee"]] - X[:, _J[f"{s}_hip"]], up, fwd) for s in ("right", "left")], 1)
     ok = np.isfinite(h).all(axis=1)
-    info = {"forward_speed_m_s": round(speed, 3) if np.isfinite(speed) else None, "applied": False}
-    if ok.sum() < 10:
+    if ok.sum() < GAIT_MIN_FRAMES:
         return None, info
     h = h - h[ok].mean(axis=0)
     swing = h[ok].std(axis=0)
@@ -271,11 +276,10 @@ def lift_global(uv: np.ndarray, camera: Camera, skeleton: Skeleton, *, fps: floa
         per_group = [_group_candidates(g, rays, X, L, w_acc) for g in level]
         if ARM_LEVEL == li and GAIT_W > 0:        # the legs are placed: does the body walk?
             thighs, gait_info = gait_thighs(X, fps, trunk_axes[:, :, 2])
-            for g, (cand, unary, _) in zip(level, per_group):
-                if thighs is not None:
-                    side = "right" if g[0] == _J["right_elbow"] else "left"
-                    unary += _gait_cost(cand[:, :, 0], X[:, _J[f"{side}_shoulder"]], trunk_axes,
-                                        thighs[:, 0 if side == "right" else 1])
+            for g, (cand, unary, _) in zip(level, per_group) if thighs is not None else ():
+                side = 0 if g[0] == _J["right_elbow"] else 1
+                shoulder = X[:, _J["right_shoulder" if side == 0 else "left_shoulder"]]
+                unary += _gait_cost(cand[:, :, 0], shoulder, trunk_axes, thighs[:, side])
         K = max(c.shape[1] for c, _, _ in per_group)
         D = max(c.shape[2] * 6 for c, _, _ in per_group)
         Xs = np.full((len(level), N, K, D), np.nan)

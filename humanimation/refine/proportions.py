@@ -15,10 +15,11 @@ triangle's assumed size gives every depth), a
 percentile over the sequence of that quantity is each bone's length up to
 one common factor; the factor is what makes the standing height's chain
 (:data:`~.sequence.HEIGHT_CHAIN`) as long as the height says.  The 80th
-percentile, not the maximum: the first lift's depths are wrong where its
-choices are, and noise lengthens images (benchmarks/reconstruct.py, height
-only, 2 px, mean root-relative MPJPE over the 8 cases: 98th percentile
-95 mm, 95th 92, 90th 87, 80th 84, 70th 96, median 95).  A bone that never
+percentile, not the maximum: the depths are off where the poses are, and
+noise lengthens images (benchmarks/reconstruct.py, height only, 2 px, mean
+root-relative MPJPE over the 8 cases, measured with the depths of a first
+round of choices: 98th percentile 95 mm, 95th 92, 90th 87, 80th 84, 70th 96,
+median 95).  A bone that never
 lies parallel to the image (the shoulder width in a three-quarter view)
 gives only a lower bound, so no bone is taken shorter than ``FLOOR`` x its
 table length (at the common scale), and the key triangle keeps the table's
@@ -34,6 +35,7 @@ import numpy as np
 from ..calibrate.p3p import key_triangle_poses
 from ..camera import Camera
 from ..skeleton import BONE_KEYS, BONES, KEY_JOINTS, Skeleton
+from .sequence import TRUNK_BONES
 
 #: The percentile of a bone's image length x depth / focal taken as its length.
 PERCENTILE = 80.0
@@ -63,7 +65,6 @@ TRUNK_PERCENTILE = 50.0
 #: error was tried: neither tells the two apart.
 FRONTAL_WIDTH = 0.97
 KEY_SIDES = ("chest-right_shoulder", "chest-left_shoulder", "right_shoulder-left_shoulder")
-TRUNK_BONES = ("chest-abdomen", "chest-neck", "neck-head")
 
 
 def key_triangle_depth_m(uv: np.ndarray, camera: Camera, skeleton: Skeleton) -> np.ndarray:
