@@ -48,8 +48,19 @@ from humanimation.metrics import procrustes_mpjpe_mm, root_relative_mpjpe_mm  # 
 from humanimation.track import PassSettings, TrackOptions, longest_runs, track, track_plain_lk  # noqa: E402
 from humanimation.track.reference import LIMB_INDEX, LIMB_JOINTS, joints_from_body25b, joints_from_named  # noqa: E402
 from humanimation.video import open_video  # noqa: E402
+from humanimation.errors import InputError  # noqa: E402
+from humanimation.mocap.synthetic import shared_data_dir  # noqa: E402
 
-DATA = ROOT.parent / "shared" / "data" / "video" / "pose2sim_single"
+def _default_data() -> Path:
+    """The Pose2Sim clip in the shared data folder (``$HUMANIMATION_SHARED_DATA``
+    or ``../shared/data``: :func:`~humanimation.mocap.synthetic.shared_data_dir`)."""
+    try:
+        return shared_data_dir(ROOT) / "video" / "pose2sim_single"
+    except InputError:
+        return ROOT.parent / "shared" / "data" / "video" / "pose2sim_single"
+
+
+DATA = _default_data()
 TRC_NAMES = {"right_shoulder": "RShoulder", "right_elbow": "RElbow", "right_wrist": "RWrist",
              "left_shoulder": "LShoulder", "left_elbow": "LElbow", "left_wrist": "LWrist",
              "right_hip": "RHip", "right_knee": "RKnee", "right_ankle": "RAnkle",
@@ -181,7 +192,7 @@ SYNTHETIC_CLIPS = (("cmu_02_01_walk.bvh", 30.0), ("cmu_05_06_dance.bvh", 30.0))
 
 def run_synthetic(n_frames: int, options=None) -> None:
     """The tracker on rendered bodies driven by mocap, with exact ground truth."""
-    from humanimation.mocap.synthetic import load_clip, shared_data_dir, synthesize
+    from humanimation.mocap.synthetic import load_clip, synthesize
     from humanimation.track.synthetic import render_body_video
     for name, yaw in SYNTHETIC_CLIPS:
         X, fps = load_clip(shared_data_dir(ROOT) / "mocap" / name)
