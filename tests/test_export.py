@@ -513,9 +513,7 @@ def test_world_joints_do_not_depend_on_where_the_camera_was(walk, rotvec, shift)
 
 def test_real_mocap_walk_exports_within_its_bone_length_changes(tmp_path):
     mocap = pytest.importorskip("humanimation.mocap")
-    clip = ROOT.parent / "shared" / "data" / "mocap" / "cmu_02_01_walk.bvh"
-    if not clip.exists():
-        pytest.skip(f"{clip} not available")
+    clip = mocap.synthetic.shared_data_dir(ROOT) / "mocap" / "cmu_02_01_walk.bvh"
     J, fps = mocap.load_clip(clip)
     case = mocap.synthesize(J[:240], fps, yaw_deg=30.0)
     from humanimation.io import Motion
