@@ -19,18 +19,21 @@ Residuals (each divided by its scale, so all are dimensionless)
   sides and the trunk (real shoulders shrug);
 * smoothness: each joint's acceleration ``X[t+1] - 2 X[t] + X[t-1]``
   divided by ``S * accel_sigma`` with ``S`` the body's own scale (the
-  geometric mean of the bone lengths, a function of the unknowns): a
-  residual in metres would be cheaper on a smaller body and collapse it
-  toward the camera (METHOD.md, "the scale gauge");
-* prior on each bone's log length (``length_prior_sigma``): the only
-  term that sets the scale; a soft left/right symmetry of the paired bones
+  prior's scale times exp(median change of log bone length):
+  :meth:`_Problem.body_scale`, a function of the unknowns): a residual in
+  metres would be cheaper on a smaller body and collapse it toward the
+  camera (METHOD.md, "the scale gauge");
+* prior on each bone's log length (``length_prior_sigma``) and, when the
+  lengths come from a height, on the summed length of the standing
+  height's chain (``HEIGHT_CHAIN``, ``HEIGHT_CHAIN_SIGMA``): the terms that
+  set the scale; a soft left/right symmetry of the paired bones
   (``SYMMETRY_SIGMA``: real people and mocap rigs differ left to right by
   a few per cent, so it is not imposed exactly); and on the log focal
   length when it is free.
 
 Solved by Levenberg-Marquardt on the exact sparse Jacobian with a banded
 Cholesky per iteration (:mod:`.solver`), soft-L1 loss on the reprojection
-residuals.
+and acceleration residuals, stopped after ``MAX_ITER`` iterations.
 """
 
 from __future__ import annotations
