@@ -33,7 +33,7 @@ from ..calibrate.p3p import key_triangle_poses
 from ..camera import Camera
 from ..skeleton import EXPANSION_ORDER, JOINT_NAMES, KEY_JOINTS, NUM_JOINTS, PARENTS, Skeleton
 from .expand import candidates_for, posture_costs
-from .limits import body_frame
+from .limits import body_frame, sagittal_angle
 from .viterbi import viterbi2
 
 ACCEL_SCALE_M_S2 = 20.0
@@ -78,9 +78,8 @@ GAIT_MIN_FRAMES = 10
 
 
 def _sagittal(d, up, fwd):
-    """Angle of direction(s) ``d`` (..., 3) from straight down toward ``fwd``, radians."""
-    d = d / np.linalg.norm(d, axis=-1, keepdims=True)
-    return np.arctan2(np.einsum("...i,...i", d, fwd), -np.einsum("...i,...i", d, up))
+    """:func:`.limits.sagittal_angle` of direction(s) ``d`` (..., 3), not necessarily unit."""
+    return sagittal_angle(d / np.linalg.norm(d, axis=-1, keepdims=True), up, fwd)
 
 
 def gait_thighs(X: np.ndarray, fps: float, trunk_forward: np.ndarray) -> tuple[np.ndarray | None, dict]:

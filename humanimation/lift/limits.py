@@ -80,7 +80,8 @@ def body_frame(right_pt, left_pt, low_pt, high_pt=None):
     return right, up, forward
 
 
-def _sagittal(d, up, forward):
+def sagittal_angle(d, up, forward):
+    """Radians of unit direction(s) ``d`` (..., 3) from straight down (-``up``) toward ``forward``."""
     return np.arctan2(_dot(d, forward), -_dot(d, up))
 
 
@@ -117,7 +118,7 @@ def violation(joint: int, cand_cam: np.ndarray, joints_cam: np.ndarray) -> np.nd
         return np.maximum(np.arccos(np.clip(_dot(d, up), -1, 1)) - limit, 0)
     if joint == J["abdomen"]:
         d = d_from(J["chest"])
-        sag = _sagittal(d, up, fwd)
+        sag = sagittal_angle(d, up, fwd)
         lateral = np.arcsin(np.clip(_dot(d, right), -1, 1))
         return _outside(sag, -90 * _DEG, 35 * _DEG) + _outside(lateral, -40 * _DEG, 40 * _DEG)
     if joint in (J["right_hip"], J["left_hip"]):
@@ -127,7 +128,7 @@ def violation(joint: int, cand_cam: np.ndarray, joints_cam: np.ndarray) -> np.nd
     if joint in (J["right_elbow"], J["left_elbow"]):
         shoulder = J["right_shoulder"] if joint == J["right_elbow"] else J["left_shoulder"]
         d = d_from(shoulder)
-        sag = _sagittal(d, up, fwd)
+        sag = sagittal_angle(d, up, fwd)
         raised = _dot(d, up) > 0
         return np.where(raised, 0.0, np.maximum(-75 * _DEG - sag, 0))
     if joint in (J["right_wrist"], J["left_wrist"]):
@@ -148,7 +149,7 @@ def violation(joint: int, cand_cam: np.ndarray, joints_cam: np.ndarray) -> np.nd
         side = 1.0 if joint == J["right_knee"] else -1.0
         hip = rh if side > 0 else lh
         d = _unit(cand_cam - hip)
-        sag = _sagittal(d, p_up, p_fwd)
+        sag = sagittal_angle(d, p_up, p_fwd)
         abd = np.arcsin(np.clip(side * _dot(d, p_right), -1, 1))
         return _outside(sag, -40 * _DEG, 140 * _DEG) + _outside(abd, -35 * _DEG, 55 * _DEG)
     if joint in (J["right_ankle"], J["left_ankle"]):

@@ -64,7 +64,7 @@ TRUNK_PERCENTILE = 50.0
 #: 75.3 / 73.5.  Choosing by the choices' pose cost or the fit's reprojection
 #: error was tried: neither tells the two apart.
 FRONTAL_WIDTH = 0.97
-KEY_SIDES = ("chest-right_shoulder", "chest-left_shoulder", "right_shoulder-left_shoulder")
+KEY_SIDES = tuple(k for (p, c), k in zip(BONES, BONE_KEYS) if p in KEY_JOINTS and c in KEY_JOINTS)
 
 
 def key_triangle_depth_m(uv: np.ndarray, camera: Camera, skeleton: Skeleton) -> np.ndarray:

@@ -154,7 +154,7 @@ class _Problem:
         self.log_chain0 = float(np.log(self.chain_w @ np.exp(self.g0)))
         self.dt = 1.0 / fps
         # acceleration per frame^2 relative to the body scale S (~ mean bone length)
-        self.accel_rel = accel_m_s2 * self.dt ** 2 / np.exp(self.g0.mean())
+        self.accel_rel = accel_m_s2 * self.dt ** 2 / self.scale0
         self.nz = self.N * NUM_JOINTS
         self.ne = self.nz * 2
         self.ng = len(GROUP_NAMES)
@@ -231,7 +231,6 @@ class _Problem:
         r0 += ns
         # 4c. the standing height's chain
         if self.from_height:
-            self.r_height = r0
             rows.append(np.full(len(self.chain_idx), r0)); cols.append(gi[self.chain_idx])
             r0 += 1
         # 5. focal prior
@@ -249,7 +248,6 @@ class _Problem:
             raise AssertionError("the Jacobian structure lists an entry twice")
         self.csc_indices = self.rows[self.csc_order].astype(np.int32)
         self.csc_indptr = np.concatenate([[0], np.cumsum(np.bincount(self.cols, minlength=self.n_params))]).astype(np.int32)
-        self.sparsity = self._csc(np.ones(len(self.rows)))
 
     def _csc(self, vals):
         """The Jacobian (n_res, n_params) from its values in structure order."""
