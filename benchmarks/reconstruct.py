@@ -9,10 +9,12 @@ of joint-frames on the wrong side of their parent, and frames per second.
 
     python benchmarks/reconstruct.py [--methods seed,global] [--yaw 0,60] [--noise 0,2]
                                      [--max-frames N] [--height-only [--height-from rest|motion]]
-                                     [--no-camera] [--missing 0.2] [--seed K]
+                                     [--no-camera] [--missing 0.2] [--seed K] [--pitch 20]
 
 ``--height-only`` gives the subject's standing height from the rig's rest
 pose (docs/mocap.md, "Standing height") instead of the exact bone lengths.
+``--pitch P`` raises the camera to look down at the subject by P degrees
+(0, level, by default; lab and surveillance cameras look down 10-30).
 
 Not a test: numbers are for the issue notes.
 """
@@ -63,6 +65,8 @@ def main(argv=None):
                          "height / 0.87 (sessions 1-3; low for crouching clips)")
     ap.add_argument("--no-camera", action="store_true", help="do not give the camera (focal unknown)")
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--pitch", type=float, default=0.0,
+                    help="camera looks down at the subject by this many degrees (default 0: level)")
     args = ap.parse_args(argv)
     methods = args.methods.split(",")
     print(f"{'clip':<32} {'yaw':>4} {'noise':>5} {'method':<8} {'MPJPE':>7} {'rootrel':>7} {'PA':>6} "
@@ -76,7 +80,7 @@ def main(argv=None):
             joints_world = joints_world[frames]
         for yaw in [float(y) for y in args.yaw.split(",")]:
             for noise in [float(n) for n in args.noise.split(",")]:
-                case = synthesize(joints_world, fps, yaw_deg=yaw, noise_px=noise,
+                case = synthesize(joints_world, fps, yaw_deg=yaw, pitch_deg=args.pitch, noise_px=noise,
                                   missing_frac=args.missing, rng=args.seed)
                 height = None
                 if args.height_only and args.height_from == "rest":

@@ -5,7 +5,9 @@ with every choice made over the whole sequence instead of frame by frame.
    :func:`humanimation.calibrate.p3p.key_triangle_poses`).
 2. Each pose scored per frame by how consistent the rest of the body is
    under it: the body is expanded greedily and charged for broken joint
-   limits and for bones that must be lengthened to reach their rays.
+   limits and for bones that must be lengthened to reach their rays; and a
+   pose whose top leans away from the camera pays (cameras look level or
+   down at people: ``TILT_W``).
 3. One pose per frame chosen by second-order dynamic programming
    (:func:`.viterbi.viterbi2`): pose consistency + smooth motion of the
    triangle.  A wrong pose early cannot lock in.
@@ -39,6 +41,21 @@ from .viterbi import viterbi2
 ACCEL_SCALE_M_S2 = 20.0
 LIMIT_SCALE_RAD = 0.05
 LENGTHEN_SCALE = 0.05
+#: Cameras look at people level or from above (tripods at chest height, lab and
+#: surveillance cameras 10-30 degrees down), so the trunk -- upright in the world --
+#: leans its top toward the camera or not at all.  A key-triangle pose whose top
+#: (shoulder midpoint above the chest) leans away from the camera by an angle a
+#: pays TILT_W x (sin a / sin TILT_DEG)^2 per frame.  It separates the triangle's
+#: two tilts, which the body alone barely does under noise: with the camera
+#: looking down 20 degrees the mirrored trunk (top away) was chosen in 99 % of
+#: the frames of the frontal walk, whose true pose is the one the body prefers in
+#: 81 % of them.  Measured (benchmarks/reconstruct.py --noise 2, exact lengths,
+#: mean root-relative MPJPE of the 8 cases, without / with): pitch 0 51.2 / 50.2
+#: mm, 10 down 70.1 / 62.7, 20 down 70.4 / 55.2, 10 up (the prior wrong) 56.8 /
+#: 56.8; exact 2D unchanged (32.7, 34.3 at 20 down); TILT_DEG 5 / 20: 51.4 / 48.8
+#: at pitch 0, 52.9 / 61.8 at 20 down.
+TILT_W = 1.0
+TILT_DEG = 10.0
 
 
 #: Joints whose near/far choices are made together, and the order of the groups
@@ -209,6 +226,15 @@ def _group_candidates(group, rays, X, L, w_acc):
     return cand, unary, combos
 
 
+def _tilt_cost(tri_cam):
+    """(N,) cost of key-triangle poses (N, 3, 3) (right shoulder, left shoulder, chest; metres,
+    camera frame) whose top leans away from the camera (``TILT_W``); 0 where undefined."""
+    up = 0.5 * (tri_cam[:, 0] + tri_cam[:, 1]) - tri_cam[:, 2]
+    with np.errstate(invalid="ignore", divide="ignore"):
+        away = up[:, 2] / np.linalg.norm(up, axis=-1)       # sine of the lean away from the camera
+    return TILT_W * np.square(np.maximum(0.0, np.nan_to_num(away)) / np.sin(np.radians(TILT_DEG)))
+
+
 def _unary(viol, lengthened, L):
     return np.square(viol / LIMIT_SCALE_RAD) + np.square(lengthened / (LENGTHEN_SCALE * L))[..., None]
 
@@ -254,7 +280,7 @@ def lift_global(uv: np.ndarray, camera: Camera, skeleton: Skeleton, *, fps: floa
             pick = np.argmin(u, axis=1)
             cost += u[np.arange(N), pick]
             Xk[:, j] = cand[np.arange(N), pick]
-        pose_cost[:, k] = np.where(valid[:, k], cost, np.inf)
+        pose_cost[:, k] = np.where(valid[:, k], cost + _tilt_cost(P[:, k]), np.inf)
 
     # 3. One pose per frame, over the whole sequence.
     tri = np.where(valid[..., None, None], P, np.nan).reshape(N, K, 9)

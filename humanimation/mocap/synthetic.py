@@ -138,12 +138,14 @@ class SyntheticCase:
     facing_world : array, shape (3,), unit, horizontal: the subject's facing at ``facing_frame``
     facing_frame : the first frame with a usable left-right direction (normally 0)
     yaw_deg : camera yaw about the vertical axis through the target, degrees
-    distance_m : horizontal distance from target to camera centre actually used
+    distance_m : distance from target to camera centre actually used
+        (horizontal for a level camera)
     pushed_back_m : how far the camera was moved back so that every joint is
         at least :data:`MIN_DEPTH_M` deep (0 when not needed)
     in_image : array, shape (N, 16), bool: the exact projection falls inside
         the image (pixel centres -0.5 .. W-0.5, -0.5 .. H-0.5).  Points outside
         are still given in ``tracks``; a caller who wants them unseen removes them.
+    pitch_deg : how far the camera looks down at the target, degrees (0 = level)
     """
 
     tracks: Tracks
@@ -161,6 +163,7 @@ class SyntheticCase:
     distance_m: float
     pushed_back_m: float
     in_image: np.ndarray
+    pitch_deg: float = 0.0
 
     def placement(self) -> dict:
         """The camera placement as JSON-ready numbers."""
@@ -168,7 +171,7 @@ class SyntheticCase:
             "world2cam_R": self.world2cam_R.tolist(), "world2cam_t_m": self.world2cam_t.tolist(),
             "cam_center_world_m": self.cam_center_world.tolist(), "target_world_m": self.target_world.tolist(),
             "facing_world": self.facing_world.tolist(), "facing_frame": self.facing_frame,
-            "yaw_deg": self.yaw_deg, "distance_m": self.distance_m, "pushed_back_m": self.pushed_back_m,
+            "yaw_deg": self.yaw_deg, "pitch_deg": self.pitch_deg, "distance_m": self.distance_m, "pushed_back_m": self.pushed_back_m,
             "points_outside_image": int(np.size(self.in_image) - np.count_nonzero(self.in_image)),
         }
 
@@ -207,7 +210,7 @@ def facing_direction(joints_world: np.ndarray) -> tuple[np.ndarray, int]:
     return f / np.linalg.norm(f), t
 
 
-def synthesize(joints_world, fps, *, yaw_deg=0.0, distance_m=4.5, focal_px=1000.0, image_size=(1280, 720),
+def synthesize(joints_world, fps, *, yaw_deg=0.0, pitch_deg=0.0, distance_m=4.5, focal_px=1000.0, image_size=(1280, 720),
                noise_px=0.0, missing_frac=0.0, rng=None) -> SyntheticCase:
     """Put a mocap clip in front of a virtual camera and make its 2D tracks.
 
@@ -217,7 +220,12 @@ def synthesize(joints_world, fps, *, yaw_deg=0.0, distance_m=4.5, focal_px=1000.
     fps : frames per second (> 0)
     yaw_deg : camera yaw about the vertical axis through the subject, degrees
         (module docstring: 90 = the subject's left side)
-    distance_m : horizontal camera distance from the mean abdomen position
+    pitch_deg : camera elevation, degrees: the camera is raised on a sphere
+        about the target and looks down at it by this angle (0 = level, the
+        image's v axis along the world's down; lab and surveillance cameras
+        look down 10-30 degrees)
+    distance_m : camera distance from the target (the mean abdomen position at chest height;
+        horizontal when ``pitch_deg`` is 0)
     focal_px : focal length, pixels (fx = fy)
     image_size : (width, height), pixels; the principal point is at the centre
     noise_px : standard deviation of Gaussian noise added to each pixel coordinate
@@ -239,6 +247,9 @@ def synthesize(joints_world, fps, *, yaw_deg=0.0, distance_m=4.5, focal_px=1000.
     focal_px = _positive("focal_px", focal_px)
     if isinstance(yaw_deg, bool) or not isinstance(yaw_deg, (int, float, np.number)) or not np.isfinite(yaw_deg):
         raise InputError(f"yaw_deg must be a finite number of degrees, got {yaw_deg!r}")
+    if isinstance(pitch_deg, bool) or not isinstance(pitch_deg, (int, float, np.number)) \
+            or not np.isfinite(pitch_deg) or abs(pitch_deg) >= 80:
+        raise InputError(f"pitch_deg must be a number of degrees between -80 and 80, got {pitch_deg!r}")
     if isinstance(noise_px, bool) or not isinstance(noise_px, (int, float, np.number)) \
             or not np.isfinite(noise_px) or noise_px < 0:
         raise InputError(f"noise_px must be a non-negative number of pixels, got {noise_px!r}")
@@ -258,9 +269,12 @@ def synthesize(joints_world, fps, *, yaw_deg=0.0, distance_m=4.5, focal_px=1000.
     left = np.cross(_UP, facing)
     target = np.array([X[:, J["abdomen"], 0].mean(), X[:, J["chest"], 1].mean(), X[:, J["abdomen"], 2].mean()])
     yaw = np.radians(float(yaw_deg))
+    pitch = np.radians(float(pitch_deg))
     out_dir = np.cos(yaw) * facing + np.sin(yaw) * left   # target -> camera, horizontal unit
+    out_dir = np.cos(pitch) * out_dir + np.sin(pitch) * _UP  # raised by the pitch
     z_cam = -out_dir
-    y_cam = -_UP
+    y_cam = -_UP - np.dot(-_UP, z_cam) * z_cam             # image down: world down, orthogonal to the axis
+    y_cam = y_cam / np.linalg.norm(y_cam)
     x_cam = np.cross(y_cam, z_cam)
     R = np.stack([x_cam, y_cam, z_cam])                   # rows: camera axes in world
     center = target + distance_m * out_dir
@@ -289,4 +303,5 @@ def synthesize(joints_world, fps, *, yaw_deg=0.0, distance_m=4.5, focal_px=1000.
         yaw_deg=float(yaw_deg), distance_m=distance_m + pushed, pushed_back_m=pushed,
         in_image=((uv_true[..., 0] >= -0.5) & (uv_true[..., 0] <= w - 0.5)
                   & (uv_true[..., 1] >= -0.5) & (uv_true[..., 1] <= h - 0.5)),
+        pitch_deg=float(pitch_deg),
     )
