@@ -767,3 +767,15 @@ def test_synth_reads_amc(tmp_path, capsys):
     assert "30 frames of cmu_charleston1.amc (cmu_asf, ASF unit (1/0.45 inch))" in capsys.readouterr().out
     truth = load_motion(out / "truth.json")
     assert truth.n_frames == 30 and truth.diagnostics["rig"] == "cmu_asf"
+
+
+def test_synth_pitch_is_written_and_checked(tmp_path, capsys):
+    out = tmp_path / "down"
+    assert main(["synth", str(CLIPS["cmu_02_01_walk.bvh"]), "-o", str(out), "--frames", ":20", "--pitch", "20"]) == 0
+    assert "20 deg down" in capsys.readouterr().out
+    d = json.loads((out / "truth.json").read_text())["diagnostics"]
+    assert d["pitch_deg"] == 20.0
+    assert np.dot(d["world2cam_R"][2], [0, 1, 0]) == pytest.approx(-np.sin(np.radians(20)))
+    err = _synth_error(capsys, [str(CLIPS["cmu_02_01_walk.bvh"]), "-o", str(tmp_path / "bad"), "--pitch", "95"])
+    assert "pitch_deg must be a number of degrees between -80 and 80" in err
+    assert not (tmp_path / "bad").exists()

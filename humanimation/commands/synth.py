@@ -33,8 +33,12 @@ def register(subparsers) -> None:
     p.add_argument("--yaw", type=float, default=0.0, metavar="DEG",
                    help="camera yaw about the vertical through the subject, degrees; 0 = facing the subject's "
                         "front at the first frame, 90 = the subject's left side (default 0)")
+    p.add_argument("--pitch", type=float, default=0.0, metavar="DEG",
+                   help="how far the camera looks down at the subject, degrees, raised on a sphere about "
+                        "them (default 0: level; -80 < DEG < 80)")
     p.add_argument("--distance-m", type=float, default=4.5, metavar="D",
-                   help="horizontal camera distance from the subject's mean pelvis position, metres (default 4.5)")
+                   help="camera distance from the subject's mean pelvis position, metres (horizontal for a "
+                        "level camera; default 4.5)")
     p.add_argument("--focal-px", type=float, default=1000.0, metavar="F", help="focal length, pixels (default 1000)")
     p.add_argument("--image-size", default="1280x720", metavar="WxH", help="image size in pixels (default 1280x720)")
     p.add_argument("--noise-px", type=float, default=0.0, metavar="S",
@@ -89,7 +93,7 @@ def run(args) -> int:
         existing = [str(out / f) for f in OUTPUT_FILES if (out / f).exists()]
         if existing:
             raise InputError(f"output files already exist: {', '.join(existing)} (use --force to overwrite)")
-    case = synthesize(joints_world, mapped.fps, yaw_deg=args.yaw, distance_m=args.distance_m,
+    case = synthesize(joints_world, mapped.fps, yaw_deg=args.yaw, pitch_deg=args.pitch, distance_m=args.distance_m,
                       focal_px=args.focal_px, image_size=size, noise_px=args.noise_px,
                       missing_frac=args.missing, rng=args.seed)
     first = range(n_total)[frames][0]
@@ -106,7 +110,8 @@ def run(args) -> int:
     save_skeleton(out / "skeleton.json", case.skeleton)
     save_motion(out / "truth.json", truth)
     print(f"{case.tracks.n_frames} frames of {path.name} ({mapped.rig.name}, {mapped.unit_name}) seen from "
-          f"yaw {case.yaw_deg:g} deg at {case.distance_m:.2f} m"
+          f"yaw {case.yaw_deg:g} deg" + (f", {case.pitch_deg:g} deg down," if case.pitch_deg else "")
+          + f" at {case.distance_m:.2f} m"
           + (f" (pushed back {case.pushed_back_m:.2f} m)" if case.pushed_back_m else "")
           + f"; wrote {', '.join(str(out / f) for f in OUTPUT_FILES)}")
     return 0
