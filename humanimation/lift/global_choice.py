@@ -4,8 +4,10 @@ with every choice made over the whole sequence instead of frame by frame.
 1. Every pose of the key triangle in every frame (up to four: P3P,
    :func:`humanimation.calibrate.p3p.key_triangle_poses`).
 2. Each pose scored per frame by how consistent the rest of the body is
-   under it: the body is expanded greedily and charged for broken joint
-   limits and for bones that must be lengthened to reach their rays; and a
+   under it: the body is built on it group by group (the groups of step 4,
+   each group's cheapest near/far combination) and charged for broken joint
+   limits, the posture prior and bones that must be lengthened to reach
+   their rays; and a
    pose whose top leans away from the camera pays (cameras look level or
    down at people: ``TILT_W``).
 3. One pose per frame chosen by second-order dynamic programming
@@ -33,7 +35,7 @@ import numpy as np
 
 from ..calibrate.p3p import key_triangle_poses
 from ..camera import Camera
-from ..skeleton import EXPANSION_ORDER, JOINT_NAMES, KEY_JOINTS, NUM_JOINTS, PARENTS, Skeleton
+from ..skeleton import JOINT_NAMES, KEY_JOINTS, NUM_JOINTS, PARENTS, Skeleton
 from .expand import candidates_for, posture_costs
 from .limits import body_frame, sagittal_angle
 from .viterbi import viterbi2
@@ -209,20 +211,24 @@ def _group_candidates(group, rays, X, L, w_acc):
     Returns cand (N, C, G, 3) metres, unary (N, C), combos (C, G) of 0 near / 1 far,
     with C = 2^G; each joint's candidates are intersected from its parent's
     position in the same combination (or from X when the parent is outside the group).
+    A joint's candidates depend only on the choices before it in the group, so they
+    are computed once per prefix of choices (1 + 2 + 4 for a group of three, not 3 x 8).
     """
     N, G = X.shape[0], len(group)
     combos = np.array([[(c >> (G - 1 - i)) & 1 for i in range(G)] for c in range(2 ** G)])
-    cand = np.empty((N, len(combos), G, 3))
-    unary = np.zeros((N, len(combos)))
-    for c, combo in enumerate(combos):
-        Xc = X.copy()
-        for i, j in enumerate(group):
+    states = {(): (X, np.zeros(N))}          # prefix of choices -> (joints so far, its cost)
+    for j in group:
+        grown = {}
+        for prefix, (Xc, cost) in states.items():
             cj, rs, viol = candidates_for(j, rays, Xc, L[j])
-            k = combo[i]
-            u = _unary(viol, rs.lengthened_m, L[j]) + posture_costs(j, cj, Xc)
-            unary[:, c] += np.nan_to_num(u[:, k], nan=0.0)
-            Xc[:, j] = cj[:, k]
-            cand[:, c, i] = cj[:, k]
+            u = np.nan_to_num(_unary(viol, rs.lengthened_m, L[j]) + posture_costs(j, cj, Xc), nan=0.0)
+            for k in (0, 1):
+                Xn = Xc.copy()
+                Xn[:, j] = cj[:, k]
+                grown[prefix + (k,)] = (Xn, cost + u[:, k])
+        states = grown
+    cand = np.stack([states[tuple(c)][0][:, list(group)] for c in combos], axis=1)
+    unary = np.stack([states[tuple(c)][1] for c in combos], axis=1)
     return cand, unary, combos
 
 
@@ -266,7 +272,14 @@ def lift_global(uv: np.ndarray, camera: Camera, skeleton: Skeleton, *, fps: floa
     sigma_acc = ACCEL_SCALE_M_S2 * dt * dt
     w_acc = 1.0 / sigma_acc ** 2
 
-    # 2. Score each triangle pose by the greedy body built on it.
+    # 2. Score each triangle pose by the body built on it, group by group (each group's
+    # cheapest near/far combination: a joint chosen alone can leave its child unreachable --
+    # the true pose of the frontal walk seen 20 deg from above cost ~1000 in its first frames
+    # through one greedy knee, and the mirrored pose was kept for 150 frames).  Measured against
+    # joint-by-joint greedy (benchmarks/reconstruct.py, mean root-relative mm): exact lengths,
+    # exact 2D 32.7 -> 31.8, 2 px 50.2 -> 50.7 (noise seed 1: 50.9 -> 48.7); 20 deg down 2 px
+    # 55.2 -> 49.4; height only 2 px 66.8 -> 65.5 (seed 1 68.7 -> 64.1), 20 deg down 103.9 ->
+    # 96.7; no camera 67.5 -> 66.8; 20 % missing 70.5 -> 68.3.
     pose_cost = np.full((N, K), np.inf)
     for k in range(K):
         if not valid[:, k].any():
@@ -274,12 +287,12 @@ def lift_global(uv: np.ndarray, camera: Camera, skeleton: Skeleton, *, fps: floa
         Xk = np.full((N, NUM_JOINTS, 3), np.nan)
         Xk[:, key] = P[:, k]
         cost = np.zeros(N)
-        for j in EXPANSION_ORDER:
-            cand, rs, viol = candidates_for(j, rays, Xk, L[j])
-            u = np.nan_to_num(_unary(viol, rs.lengthened_m, L[j]) + posture_costs(j, cand, Xk), nan=0.0)
-            pick = np.argmin(u, axis=1)
-            cost += u[np.arange(N), pick]
-            Xk[:, j] = cand[np.arange(N), pick]
+        for level in GROUP_LEVELS:                 # each group's best combination, in order
+            for g in level:
+                cand, unary, _ = _group_candidates(g, rays, Xk, L, w_acc)
+                pick = np.argmin(unary, axis=1)
+                cost += unary[np.arange(N), pick]
+                Xk[:, list(g)] = cand[np.arange(N), pick]
         pose_cost[:, k] = np.where(valid[:, k], cost + _tilt_cost(P[:, k]), np.inf)
 
     # 3. One pose per frame, over the whole sequence.
