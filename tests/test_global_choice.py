@@ -54,3 +54,27 @@ def test_group_candidates_equal_every_combination_placed_from_scratch(dance):
             picked.append((g, cand[np.arange(len(X)), np.argmin(unary, axis=1)]))
         for g, placed in picked:                          # the next level hangs from this one
             X[:, list(g)] = placed
+
+
+def test_forearm_prior_charges_only_a_hand_well_behind_the_trunk():
+    from humanimation.lift import limits
+    from humanimation.skeleton import JOINT_INDEX as J
+    # trunk facing -z (toward a camera at the origin): right = -x, up = -y, forward = -z
+    X = np.full((1, NUM_JOINTS, 3), np.nan)
+    X[0, J["right_shoulder"]] = [-0.18, -0.3, 4.0]
+    X[0, J["left_shoulder"]] = [0.18, -0.3, 4.0]
+    X[0, J["chest"]] = [0.0, -0.12, 4.0]
+    X[0, J["right_elbow"]] = [-0.2, 0.0, 4.0]
+    fwd = limits.body_frame(X[:, J["right_shoulder"]], X[:, J["left_shoulder"]], X[:, J["chest"]])[2][0]
+    np.testing.assert_allclose(fwd, [0, 0, -1], atol=1e-12)
+
+    def cost(forward):                                  # forearm 0.25 m, forward component `forward`
+        d = np.array([0.0, np.sqrt(1 - forward ** 2), -forward])
+        return limits.posture_cost(J["right_wrist"], (X[0, J["right_elbow"]] + 0.25 * d)[None], X)[0]
+
+    assert cost(0.6) == 0.0 and cost(-limits.FOREARM_MARGIN + 1e-9) == 0.0
+    behind = -limits.FOREARM_MARGIN - limits.FOREARM_SCALE            # one scale past the margin
+    assert cost(behind) == pytest.approx(limits.FOREARM_W)
+    assert cost(-0.9) > cost(-0.6) > 0
+    # the elbow itself has its own (standing) prior, unchanged by this one
+    assert limits.posture_cost(J["right_elbow"], X[:, J["right_elbow"]], X)[0] > 0

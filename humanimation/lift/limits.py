@@ -37,7 +37,10 @@ wrists        trunk   elbow flexion <= 160 (angle between the segments);
 ============  ======  ================================================
 
 :func:`violation` returns by how much (radians) a candidate breaks its
-joint's limit: 0 inside the range.
+joint's limit: 0 inside the range.  :func:`posture_cost` is the soft prior
+on top: spine, neck, pelvis and limbs near a standing body's directions, and
+the forearm in front of the trunk's frontal plane or not far behind it
+(``FOREARM_W``).
 """
 
 from __future__ import annotations
@@ -215,16 +218,40 @@ _PRIOR_BY_INDEX = {J[n]: (J[_PRIOR_PARENT[n]], np.asarray(v) / np.linalg.norm(v)
                    for n, (v, s) in _PRIOR.items()}
 
 
+#: Hands work in front of the body: the forearm (elbow -> wrist) points forward of
+#: the trunk's frontal plane, or not far behind it.  On the shared mocap its
+#: forward component (unit direction . trunk forward) exceeds -0.2 in 94-100 % of
+#: the frames of every clip and arm (median 0.40-0.69).  A wrist candidate pays
+#: FOREARM_W x ((-forward - FOREARM_MARGIN) / FOREARM_SCALE)^2 below -FOREARM_MARGIN.
+#: The elbow's hinge limit cannot tell a forearm from its mirror when the arm is
+#: turned so that the bend is not about the trunk's right axis; this can.
+#: Measured (benchmarks/reconstruct.py, mean root-relative mm, without / with):
+#: exact 2D, exact lengths 31.8 / 31.6 (02 walk yaw 60 26.1 / 24.6, hops yaw 60
+#: 25.5 / 20.9, dance yaw 60 75.1 / 79.8); 2 px 50.7 / 47.9 (worst 86.8 / 66.8);
+#: height only 2 px 65.5 / 62.6; 5 px 67.2 / 66.6; no camera 66.8 / 64.1; 20 %
+#: missing 68.3 / 66.1; 20 deg down 49.4 / 45.5.  Weights 1 / 10: 2 px 50.3 / 48.4;
+#: margin 0.1: 48.1, 0.0 (W 1): 50.5.
+FOREARM_W = 3.0
+FOREARM_MARGIN = 0.2
+FOREARM_SCALE = 0.2
+_FOREARM_PRIOR = {J["right_wrist"]: J["right_elbow"], J["left_wrist"]: J["left_elbow"]}
+
+
 def posture_cost(joint: int, cand_cam: np.ndarray, joints_cam: np.ndarray) -> np.ndarray:
     """Dimensionless soft cost of a candidate's bone direction against the
     neutral standing posture, in the trunk frame (0 for joints without a prior).
 
     Shapes as :func:`violation`; returns shape (...).
     """
+    X = joints_cam
+    if joint in _FOREARM_PRIOR and FOREARM_W > 0:
+        elbow = _FOREARM_PRIOR[joint]
+        right, up, fwd = body_frame(X[..., J["right_shoulder"], :], X[..., J["left_shoulder"], :], X[..., J["chest"], :])
+        f = _dot(_unit(cand_cam - X[..., elbow, :]), fwd)
+        return FOREARM_W * np.square(np.maximum(0.0, -f - FOREARM_MARGIN) / FOREARM_SCALE)
     if joint not in _PRIOR_BY_INDEX:
         return np.zeros(cand_cam.shape[:-1])
     parent, w, scale = _PRIOR_BY_INDEX[joint]
-    X = joints_cam
     right, up, fwd = body_frame(X[..., J["right_shoulder"], :], X[..., J["left_shoulder"], :], X[..., J["chest"], :])
     neutral = w[0] * right + w[1] * up + w[2] * fwd
     d = _unit(cand_cam - X[..., parent, :])
