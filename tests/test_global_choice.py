@@ -78,3 +78,43 @@ def test_forearm_prior_charges_only_a_hand_well_behind_the_trunk():
     assert cost(-0.9) > cost(-0.6) > 0
     # the elbow itself has its own (standing) prior, unchanged by this one
     assert limits.posture_cost(J["right_elbow"], X[:, J["right_elbow"]], X)[0] > 0
+
+
+def test_planted_ankles_weigh_only_frames_where_the_ankle_image_stands_still():
+    from humanimation.camera import Camera
+    from humanimation.skeleton import JOINT_INDEX as J
+    N, fps = 5, 30.0
+    cam = Camera.from_focal(1000.0, (1280, 720))
+    uv = np.zeros((N, NUM_JOINTS, 2))
+    # the right ankle moves 1 px per frame (0.12 m/s at 4 m: planted), then 10 px (1.2 m/s: swinging)
+    uv[:, J["right_ankle"], 0] = [0, 1, 2, 12, 22]
+    X = np.full((N, NUM_JOINTS, 3), np.nan)
+    X[:, J["right_hip"]] = X[:, J["left_hip"]] = [0, 0, 4.0]
+    level = gc.GROUP_LEVELS[gc.LEG_LEVEL]
+    cand = np.zeros((N, 4, 2, 3))
+    cand[..., 1, 2] = np.arange(4)
+    per_group = [(cand, None, None), (cand, None, None)]
+    Xv, w = gc._planted_ankles(level, per_group, uv, X, cam, fps, K=4)
+    assert Xv.shape == (2, N, 4, 3) and np.all(Xv[..., 2] == np.arange(4))
+    full = 1.0 / (gc.ANKLE_SPEED_M_S / fps) ** 2
+    np.testing.assert_allclose(w[0], [full, full, 0, 0])                    # right: planted, then swinging
+    np.testing.assert_allclose(w[1], full)                                  # left ankle still: planted throughout
+
+
+def test_planted_feet_keep_the_hops_crouch(monkeypatch):
+    # measured (hops, yaw 0, exact 2D and lengths, 400 frames): without the feet the
+    # crouch before each hop came out as straight legs leaning away (left thigh 15-20 deg
+    # forward of the trunk instead of 55-77, knee 300-400 mm off): 25.4 mm; with them 10.3.
+    # On this crouch alone (frames 150-230): 77 mm without, 22 with.
+    from humanimation.metrics import root_relative_mpjpe_mm
+    from humanimation.reconstruct import reconstruct
+    X, fps = load_clip(shared_data_dir() / "mocap/cmu_01_01_jump_hops_assimp.bvh", frames=slice(150, 230))
+    case = synthesize(X, fps)
+
+    def err():
+        m = reconstruct(case.tracks, camera=case.camera, skeleton=case.skeleton)
+        return root_relative_mpjpe_mm(m.joints_cam, case.joints_cam)
+    with_feet = err()
+    monkeypatch.setattr(gc, "ANKLE_SPEED_M_S", 0.0)
+    without = err()
+    assert with_feet < 35 and without > 60

@@ -42,3 +42,26 @@ def test_batch_forced_and_missing():
     choice, cost = viterbi2(X, U, w_acc=0.0, forced=forced)
     assert choice.shape == (2, 5) and choice[0, 3] == 1 and choice[1].tolist() in ([0, 0, 0, 0, 0], [0, 0, 1, 0, 0])
     assert np.isclose(cost[0], 0.1)
+
+
+def test_velocity_on_its_own_state_and_per_transition_weights_match_brute_force():
+    rng = np.random.default_rng(1)
+    for _ in range(10):
+        N, K = 6, 3
+        X = rng.normal(size=(N, K, 2))
+        Xv = rng.normal(size=(N, K, 3))
+        U = rng.random((N, K))
+        wa = rng.random()
+        wv = rng.random(N - 1) * (rng.random(N - 1) > 0.4)          # some transitions free
+
+        def total(p):
+            P, Q = X[np.arange(N), p], Xv[np.arange(N), p]
+            return (U[np.arange(N), p].sum() + wa * ((P[2:] - 2 * P[1:-1] + P[:-2]) ** 2).sum()
+                    + (wv * ((Q[1:] - Q[:-1]) ** 2).sum(axis=1)).sum())
+        best = min((total(p), p) for p in itertools.product(range(K), repeat=N))
+        choice, cost = viterbi2(X, U, w_acc=wa, w_vel=wv, X_vel=Xv)
+        assert np.isclose(cost, best[0]) and tuple(choice) == best[1]
+        # batched: the same problem twice gives the same answer
+        chb, costb = viterbi2(np.stack([X, X]), np.stack([U, U]), w_acc=wa, w_vel=np.stack([wv, wv]),
+                              X_vel=np.stack([Xv, Xv]))
+        assert np.allclose(costb, best[0]) and tuple(chb[1]) == best[1]

@@ -20,7 +20,9 @@ with every choice made over the whole sequence instead of frame by frame.
    camera-frame path, half of the path relative to the group's parent in
    the trunk frame: :func:`_motion_state`), judged at about
    CHOICE_RATE_HZ; when the body walks, the arms also swing in antiphase
-   with their own legs (:func:`gait_thighs`, ``GAIT_W``).
+   with their own legs (:func:`gait_thighs`, ``GAIT_W``); an ankle whose
+   image stands still is planted, and a leg candidate moving it in depth
+   pays (``ANKLE_SPEED_M_S``).
 
 Costs are dimensionless: an acceleration is measured against
 ``ACCEL_SCALE_M_S2 * dt^2`` (noisy tracks are low-passed before, by the
@@ -56,6 +58,22 @@ LENGTHEN_SCALE = 0.05
 #: mm, 10 down 70.1 / 62.7, 20 down 70.4 / 55.2, 10 up (the prior wrong) 56.8 /
 #: 56.8; exact 2D unchanged (32.7, 34.3 at 20 down); TILT_DEG 5 / 20: 51.4 / 48.8
 #: at pitch 0, 52.9 / 61.8 at 20 down.
+#: Planted feet.  An ankle whose image stands still (it moves less than
+#: PLANTED_M_S, converted to pixels at the body's depth) is most likely on the
+#: ground, still in 3D too; a leg candidate whose ankle then moves in depth pays
+#: (speed / ANKLE_SPEED_M_S)^2 per frame (a velocity term of the dynamic
+#: programming on the ankle's camera-frame path, on those frames only).  The
+#: joint limits and the posture prior cannot tell a crouch (thighs toward the
+#: camera, knees bent 85 degrees) from straight legs leaning away; the feet
+#: can: in the crouch they stay put.  Measured (benchmarks/reconstruct.py, mean
+#: root-relative mm; without / with): exact 2D, exact lengths 31.6 / 27.8 (per
+#: case 17.4 24.6 61.9 79.8 25.4 20.9 14.8 7.6 -> 9.8 21.8 62.8 82.9 10.3 14.1 12.7
+#: 7.6); 2 px 47.9 / 46.6; height only 2 px 62.6 / 60.3; no camera 64.1 / 61.6;
+#: 20 % missing 66.1 / 66.9; 5 px 66.6 / 67.2; 20 deg down, height only 94.7 /
+#: 89.2.  Ungated (every frame), speed scale 1 m/s: the hops 25.4 -> 13.5 but the
+#: walk 17.4 -> 21.1; gate 0.3 / 0.5 m/s, scale 0.15-0.3: 46.6-47.4 at 2 px.
+ANKLE_SPEED_M_S = 0.3
+PLANTED_M_S = 0.2
 TILT_W = 1.0
 TILT_DEG = 10.0
 
@@ -71,6 +89,7 @@ GROUP_LEVELS: tuple[tuple[tuple[int, ...], ...], ...] = (
     ((_J["right_elbow"], _J["right_wrist"]), (_J["left_elbow"], _J["left_wrist"])),
 )
 ARM_LEVEL = 2
+LEG_LEVEL = 1
 #: Arm-leg coordination in walking and running: each arm swings in antiphase
 #: with the leg on its own side (forward as that leg goes back; Meyns, Bruijn &
 #: Duysens 2013, "The how and why of arm swing during human walking", Gait &
@@ -151,7 +170,7 @@ def _gait_cost(cand_elbow, shoulder, trunk_axes, thigh):
 CHOICE_RATE_HZ = 30.0
 
 
-def _coarse_to_fine(Xs, Us, w_acc, fps):
+def _coarse_to_fine(Xs, Us, w_acc, fps, X_vel=None, w_vel=0.0):
     """Choices by dynamic programming on every s-th frame (s = fps / CHOICE_RATE_HZ),
     then, in between, the candidate nearest the interpolation of the chosen ones.
 
@@ -160,11 +179,15 @@ def _coarse_to_fine(Xs, Us, w_acc, fps):
     B, N, K, D = Xs.shape
     step = max(1, int(round(fps / CHOICE_RATE_HZ)))
     if step == 1 or N < 3 * step:
-        return viterbi2(Xs, Us, w_acc=w_acc)[0]
+        return viterbi2(Xs, Us, w_acc=w_acc, X_vel=X_vel, w_vel=w_vel)[0]
     idx = np.arange(0, N, step)
     if idx[-1] != N - 1:
         idx = np.append(idx, N - 1)
-    coarse, _ = viterbi2(Xs[:, idx], Us[:, idx], w_acc=w_acc / step ** 4)
+    wv = np.asarray(w_vel, dtype=float)
+    if wv.ndim:                  # per transition: a coarse step counts where all its fine steps do
+        wv = np.minimum.reduceat(wv, idx[:-1], axis=-1)
+    coarse, _ = viterbi2(Xs[:, idx], Us[:, idx], w_acc=w_acc / step ** 4,
+                         X_vel=None if X_vel is None else X_vel[:, idx], w_vel=wv / step ** 2)
     rows = np.arange(B)[:, None]
     chosen = Xs[rows, idx[None, :], coarse]                      # (B, M, D)
     t = np.arange(N)
@@ -230,6 +253,30 @@ def _group_candidates(group, rays, X, L, w_acc):
     cand = np.stack([states[tuple(c)][0][:, list(group)] for c in combos], axis=1)
     unary = np.stack([states[tuple(c)][1] for c in combos], axis=1)
     return cand, unary, combos
+
+
+def _planted_ankles(level, per_group, uv, X, camera, fps, K):
+    """The velocity term of the legs' dynamic programming (``ANKLE_SPEED_M_S``).
+
+    level : the leg groups, each (knee, ankle); per_group : their (cand, unary, combos);
+    uv : (N, 16, 2) pixels; X : (N, 16, 3) metres, the pelvis placed; K : candidates per group.
+    Returns (B, N, K, 3) the ankles' camera-frame positions per candidate, and
+    (B, N - 1) the velocity weight per transition: 1 / (ANKLE_SPEED_M_S dt)^2 where
+    the ankle's image moves less than PLANTED_M_S at the hip's depth, else 0.
+    """
+    N = len(uv)
+    dt = 1.0 / fps
+    Xv = np.zeros((len(level), N, K, 3))
+    w_vel = np.zeros((len(level), N - 1))
+    for b, (g, (cand, _, _)) in enumerate(zip(level, per_group)):
+        knee, ankle = g
+        Xv[b, :, :cand.shape[1]] = cand[:, :, 1]
+        px_per_frame = np.linalg.norm(np.diff(uv[:, ankle], axis=0), axis=-1)
+        depth_m = np.nanmedian(X[:, PARENTS[knee], 2])
+        speed_m_s = px_per_frame * depth_m / camera.focal_px * fps
+        planted = np.nan_to_num(speed_m_s, nan=np.inf) < PLANTED_M_S
+        w_vel[b] = np.where(planted, 1.0 / (ANKLE_SPEED_M_S * dt) ** 2, 0.0)
+    return Xv, w_vel
 
 
 def _tilt_cost(tri_cam):
@@ -332,7 +379,10 @@ def lift_global(uv: np.ndarray, camera: Camera, skeleton: Skeleton, *, fps: floa
                 if jj in g and t < N:
                     allowed = combos[:, g.index(jj)] == c
                     Us[b, t, :C][~allowed] = np.inf
-        choice = _coarse_to_fine(Xs, Us, w_acc, fps)
+        Xv, w_vel = None, 0.0
+        if li == LEG_LEVEL and ANKLE_SPEED_M_S > 0:
+            Xv, w_vel = _planted_ankles(level, per_group, uv, X, camera, fps, K)
+        choice = _coarse_to_fine(Xs, Us, w_acc, fps, Xv, w_vel)
         for b, (g, (cand, unary, combos)) in enumerate(zip(level, per_group)):
             k = choice[b]
             for i, j in enumerate(g):

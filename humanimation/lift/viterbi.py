@@ -19,7 +19,7 @@ import numpy as np
 
 
 def viterbi2(X: np.ndarray, unary: np.ndarray, *, w_acc: float, w_vel: float = 0.0,
-             forced: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+             forced: np.ndarray | None = None, X_vel: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
     """Minimum-cost choice per frame, for B independent problems at once.
 
     Parameters
@@ -31,9 +31,12 @@ def viterbi2(X: np.ndarray, unary: np.ndarray, *, w_acc: float, w_vel: float = 0
         information and its motion terms are dropped).
     unary : array, shape (B, N, K) or (N, K)
         Per-candidate cost; ``inf`` forbids a candidate.
-    w_acc, w_vel : weights of squared acceleration and velocity (per frame).
+    w_acc, w_vel : weights of squared acceleration and velocity (per frame);
+        ``w_vel`` may also be an array of shape (B, N-1) or (N-1,): per transition.
     forced : int array, shape (B, N) or (N,), optional
         Candidate index to force per frame, -1 for free.
+    X_vel : array, shape (B, N, K, Dv) or (N, K, Dv), optional
+        What the velocity term measures (default: ``X``); NaN counts as 0.
 
     Returns
     -------
@@ -45,6 +48,7 @@ def viterbi2(X: np.ndarray, unary: np.ndarray, *, w_acc: float, w_vel: float = 0
     if single:
         X, unary = X[None], np.asarray(unary)[None]
         forced = None if forced is None else np.asarray(forced)[None]
+        X_vel = None if X_vel is None else np.asarray(X_vel, dtype=float)[None]
     B, N, K, _ = X.shape
     U = np.array(unary, dtype=float)
     avail = np.all(np.isfinite(X), axis=-1)
@@ -64,9 +68,12 @@ def viterbi2(X: np.ndarray, unary: np.ndarray, *, w_acc: float, w_vel: float = 0
         return (k[0:1], cost[0]) if single else (k[:, None], cost)
 
     # V[b, t, i, j]: velocity cost between X[t, i] and X[t+1, j].
-    diff1 = Xz[:, 1:, None, :, :] - Xz[:, :-1, :, None, :]
+    Xv = Xz if X_vel is None else np.where(np.isfinite(X_vel), X_vel, 0.0)
+    diff1 = Xv[:, 1:, None, :, :] - Xv[:, :-1, :, None, :]
     live1 = ~(empty[:, 1:] | empty[:, :-1])
-    V = w_vel * np.einsum("btijd,btijd->btij", diff1, diff1) * live1[..., None, None]
+    wv = np.asarray(w_vel, dtype=float)
+    wv = wv.reshape(1, 1) if wv.ndim == 0 else (wv[None] if single else wv)          # (B or 1, N-1 or 1)
+    V = wv[..., None, None] * np.einsum("btijd,btijd->btij", diff1, diff1) * live1[..., None, None]
     # A[b, t, h, i, j]: acceleration cost for X[t, h], X[t+1, i], X[t+2, j].
     if N >= 3:
         # |x2 - 2 x1 + x0|^2 from per-frame norms and Gram matrices of consecutive
