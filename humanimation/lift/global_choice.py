@@ -272,7 +272,10 @@ def _planted_ankles(level, per_group, uv, X, camera, fps, K):
         knee, ankle = g
         Xv[b, :, :cand.shape[1]] = cand[:, :, 1]
         px_per_frame = np.linalg.norm(np.diff(uv[:, ankle], axis=0), axis=-1)
-        depth_m = np.nanmedian(X[:, PARENTS[knee], 2])
+        hip_z = X[:, PARENTS[knee], 2]
+        if not np.isfinite(hip_z).any():          # no hip placed anywhere: nothing to call planted
+            continue
+        depth_m = np.nanmedian(hip_z)
         speed_m_s = px_per_frame * depth_m / camera.focal_px * fps
         planted = np.nan_to_num(speed_m_s, nan=np.inf) < PLANTED_M_S
         w_vel[b] = np.where(planted, 1.0 / (ANKLE_SPEED_M_S * dt) ** 2, 0.0)
