@@ -39,6 +39,19 @@ def interpolate_gaps(a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return out, bad
 
 
+#: The fit's reprojection sigma, as a multiple of the tracks' estimated white
+#: noise (:func:`estimate_noise_px`): what the 2D residuals must absorb is more
+#: than the frame-to-frame jitter -- slowly varying track errors, and a body whose
+#: joints are not the rigid skeleton's.  Measured (benchmarks/reconstruct.py, mean
+#: root-relative mm, factor 1 / 3): exact lengths 2 px 46.6 / 43.7 (noise seed 1
+#: 47.0 / 43.3), 5 px 67.2 / 64.4, 20 deg down 45.1 / 42.8; height only 2 px 60.3 /
+#: 59.8, 5 px 82.7 / 81.7, no camera 61.6 / 60.1, 20 % missing 66.9 / 65.7; exact 2D
+#: unchanged (the floor MIN_SIGMA_PX holds); factors 2 / 4: 44.1 / 43.5 (exact
+#: lengths, 2 px).  A fit that trusts the white-noise sigma follows the noise into
+#: depth (more iterations made it worse: 46.6 after 4, 51.4 after 16).
+SIGMA_FACTOR = 3.0
+
+
 def estimate_noise_px(uv: np.ndarray) -> float:
     """2D noise of tracks, pixels: the robust spread of each coordinate's second
     difference over time, ``1.4826 * median |d2 uv| / sqrt(6)`` (white noise of
@@ -71,7 +84,7 @@ def lift_sequence(uv: np.ndarray, camera: Camera, skeleton_prior: Skeleton, *, f
     require_key_triangle_seen(uv)
     noise_px = estimate_noise_px(uv)
     if sigma_px is None:
-        sigma_px = max(noise_px, MIN_SIGMA_PX)
+        sigma_px = max(SIGMA_FACTOR * noise_px, MIN_SIGMA_PX)
     uv_filled, inferred = interpolate_gaps(uv)
     # Choices are made on low-passed tracks when the tracks are noisy: the key
     # triangle's pose is ill-conditioned (METHOD.md), and a few pixels of noise
