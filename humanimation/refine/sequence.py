@@ -70,12 +70,16 @@ ACCEL_M_S2 = 50.0
 
 
 SYMMETRY_SIGMA = 0.04
-#: Levenberg-Marquardt iterations.  The fit is stopped early: after the choices
-#: it mostly smooths, and further iterations were measured to cost accuracy
-#: (benchmarks/reconstruct.py, mean root-relative MPJPE of the 8 cases, 4 / 6 / 8
-#: iterations: height only 2 px 84.4 / 86.4 / 87.8 mm; bone lengths given 2 px
-#: 54.0 / 55.2, exact 2D 34.7 / 33.9; no camera 85.9 / 89.0; 20 % missing 91.1 / 92.2).
-MAX_ITER = 4
+#: Levenberg-Marquardt iterations.  With the reprojection sigma at the white
+#: noise, further iterations cost accuracy (session 4, 4 / 6 / 8: height only 2 px
+#: 84.4 / 86.4 / 87.8 mm; lengths 2 px 54.0 / 55.2) and 4 were used; with it at 3 x
+#: (:data:`~.pipeline.SIGMA_FACTOR`, session 5) they help, then level off
+#: (benchmarks/reconstruct.py, mean root-relative mm, 2 / 4 / 6 / 8 / 16 iterations:
+#: lengths 2 px 45.4 / 43.7 / 43.4 / 43.4 / 43.6; height only 2 px - / 59.8 / 58.9 /
+#: 58.6 / 58.5).  6: at 8 the height-only method runs 258-304 frames/s (speed.py),
+#: below the 300 asked; at 6 369-460.  Also at 6 (vs 4): exact 2D 27.7 -> 28.2, 5 px
+#: 64.4 -> 62.9, no camera 60.1 -> 58.8, 20 % missing 65.7 -> 64.1.
+MAX_ITER = 6
 
 #: The bones a standing height is the sum of: ankle to head centre along one
 #: leg (both legs at half weight), the pelvis, the spine, the neck.  Only their
