@@ -168,11 +168,23 @@ def _gait_cost(cand_elbow, shoulder, trunk_axes, thigh):
 #: a slightly wrong parent forces on the true, crossing path; at about 30 Hz
 #: the velocity reversal of a bounce dominates again.
 CHOICE_RATE_HZ = 30.0
+#: The key triangle's dynamic programming sees one frame in s; its pose costs are
+#: weighted by sqrt(s) (half-way, in log, between the coarse frames alone and
+#: standing in for the skipped ones).  With the costs of the coarse frames alone
+#: the path stays on a wrong tilt between two near-crossings of the solutions
+#: even where the true pose costs half as much (frontal walk seen 20 deg from
+#: above, 120 fps).  Measured (benchmarks/reconstruct.py, mean root-relative mm,
+#: exponent 0 / 0.5 / 1): 20 deg down, exact lengths 2 px 42.8 / 39.7 / 39.7, height
+#: only 86.1 / 83.5 (worst 118.7 / 102.2) / -; level, exact lengths 2 px 43.4 /
+#: 43.4 / 44.3, exact 2D 28.2 / 28.2 / 30.3, height only 2 px 58.9 / 58.7.
+TRIANGLE_UNARY_EXPONENT = 0.5
 
 
-def _coarse_to_fine(Xs, Us, w_acc, fps, X_vel=None, w_vel=0.0):
+def _coarse_to_fine(Xs, Us, w_acc, fps, X_vel=None, w_vel=0.0, unary_exponent=0.0):
     """Choices by dynamic programming on every s-th frame (s = fps / CHOICE_RATE_HZ),
     then, in between, the candidate nearest the interpolation of the chosen ones.
+    The coarse frames' unary costs are weighted by s ** unary_exponent (1 would
+    stand in for the frames skipped; 0 counts the coarse frames alone).
 
     Xs : (B, N, K, D), Us : (B, N, K); returns (B, N) choices.
     """
@@ -186,7 +198,7 @@ def _coarse_to_fine(Xs, Us, w_acc, fps, X_vel=None, w_vel=0.0):
     wv = np.asarray(w_vel, dtype=float)
     if wv.ndim:                  # per transition: a coarse step counts where all its fine steps do
         wv = np.minimum.reduceat(wv, idx[:-1], axis=-1)
-    coarse, _ = viterbi2(Xs[:, idx], Us[:, idx], w_acc=w_acc / step ** 4,
+    coarse, _ = viterbi2(Xs[:, idx], Us[:, idx] * step ** unary_exponent, w_acc=w_acc / step ** 4,
                          X_vel=None if X_vel is None else X_vel[:, idx], w_vel=wv / step ** 2)
     rows = np.arange(B)[:, None]
     chosen = Xs[rows, idx[None, :], coarse]                      # (B, M, D)
@@ -349,7 +361,8 @@ def lift_global(uv: np.ndarray, camera: Camera, skeleton: Skeleton, *, fps: floa
     tri = np.where(valid[..., None, None], P, np.nan).reshape(N, K, 9)
     none = ~valid.any(axis=1)
     pose_cost[none] = 0.0
-    tri_choice = _coarse_to_fine(tri[None], pose_cost[None], w_acc, fps)[0]
+    tri_choice = _coarse_to_fine(tri[None], pose_cost[None], w_acc, fps,
+                                 unary_exponent=TRIANGLE_UNARY_EXPONENT)[0]
     X = np.full((N, NUM_JOINTS, 3), np.nan)
     X[:, key] = P[np.arange(N), tri_choice]
     X[none] = np.nan
