@@ -70,7 +70,7 @@ def test_tilt_cost_charges_only_a_top_leaning_away():
 
 def test_frontal_walk_seen_from_above_keeps_its_trunk_leaning_toward_the_camera(walk, monkeypatch):
     # measured (200 frames, 2 px, exact lengths): without the prior the mirrored trunk
-    # (top away) is chosen in every frame, 199 mm; with it 73 mm, and the true tilt in 86 %
+    # (top away) is chosen in every frame, 187 mm; with it 23 mm, the true tilt in every frame
     X, fps = walk
     case = synthesize(X, fps, pitch_deg=20, noise_px=2.0, rng=0)
     T = case.joints_cam
@@ -85,5 +85,5 @@ def test_frontal_walk_seen_from_above_keeps_its_trunk_leaning_toward_the_camera(
     monkeypatch.setattr(gc, "TILT_W", 0.0)
     without, toward0 = run()
     assert np.all((0.5 * (T[:, J["right_shoulder"]] + T[:, J["left_shoulder"]]) - T[:, J["chest"]])[:, 2] < 0)
-    assert toward0 < 0.1 and toward > 0.7
-    assert with_prior < 95 and without > 150
+    assert toward0 < 0.1 and toward > 0.95
+    assert with_prior < 40 and without > 150
