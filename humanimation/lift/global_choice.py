@@ -58,6 +58,8 @@ LENGTHEN_SCALE = 0.05
 #: mm, 10 down 70.1 / 62.7, 20 down 70.4 / 55.2, 10 up (the prior wrong) 56.8 /
 #: 56.8; exact 2D unchanged (32.7, 34.3 at 20 down); TILT_DEG 5 / 20: 51.4 / 48.8
 #: at pitch 0, 52.9 / 61.8 at 20 down.
+TILT_W = 1.0
+TILT_DEG = 10.0
 #: Planted feet.  An ankle whose image stands still (it moves less than
 #: PLANTED_M_S, converted to pixels at the body's depth) is most likely on the
 #: ground, still in 3D too; a leg candidate whose ankle then moves in depth pays
@@ -74,8 +76,6 @@ LENGTHEN_SCALE = 0.05
 #: walk 17.4 -> 21.1; gate 0.3 / 0.5 m/s, scale 0.15-0.3: 46.6-47.4 at 2 px.
 ANKLE_SPEED_M_S = 0.3
 PLANTED_M_S = 0.2
-TILT_W = 1.0
-TILT_DEG = 10.0
 
 
 #: Joints whose near/far choices are made together, and the order of the groups
