@@ -239,7 +239,8 @@ _FOREARM_PRIOR = {J["right_wrist"]: J["right_elbow"], J["left_wrist"]: J["left_e
 
 def posture_cost(joint: int, cand_cam: np.ndarray, joints_cam: np.ndarray) -> np.ndarray:
     """Dimensionless soft cost of a candidate's bone direction against the
-    neutral standing posture, in the trunk frame (0 for joints without a prior).
+    neutral standing posture, in the trunk frame (0 for joints without a prior);
+    for the wrists, the forearm's lean behind the trunk's frontal plane (``FOREARM_W``).
 
     Shapes as :func:`violation`; returns shape (...).
     """
