@@ -5,7 +5,8 @@ Each clip x camera yaw x 2D noise: the clip is put ~4.5 m in front of a
 every method; printed per case: MPJPE in the camera frame, root-relative
 MPJPE (mid-hip aligned), PA-MPJPE (all mm), the fraction of frames whose
 key-triangle pose is wrong (its normal more than 30 degrees from the truth), the fraction
-of joint-frames on the wrong side of their parent, and frames per second.
+of joint-frames on the wrong side of their parent (where the true depth
+difference exceeds 2 cm; ``side10``: 10 cm), and frames per second.
 
     python benchmarks/reconstruct.py [--methods seed,global] [--yaw 0,60] [--noise 0,2]
                                      [--max-frames N] [--height-only [--height-from rest|motion]]
@@ -70,7 +71,7 @@ def main(argv=None):
     args = ap.parse_args(argv)
     methods = args.methods.split(",")
     print(f"{'clip':<32} {'yaw':>4} {'noise':>5} {'method':<8} {'MPJPE':>7} {'rootrel':>7} {'PA':>6} "
-          f"{'keywrong':>8} {'side':>6} {'fps':>8}")
+          f"{'keywrong':>8} {'side':>6} {'fps':>8} {'side10':>6}")
     rows = []
     for path in shared_clip_paths():
         frames = slice(0, args.max_frames) if args.max_frames else None
@@ -102,17 +103,17 @@ def main(argv=None):
                     T = case.joints_cam
                     r = (path.stem, yaw, noise, m, mpjpe_mm(P, T), root_relative_mpjpe_mm(P, T),
                          procrustes_mpjpe_mm(P, T), key_wrong_fraction(P, T), wrong_side_fraction(P, T),
-                         len(P) / dt)
+                         len(P) / dt, wrong_side_fraction(P, T, min_dz_m=0.10))
                     rows.append(r)
                     print(f"{r[0]:<32} {r[1]:>4.0f} {r[2]:>5.1f} {r[3]:<8} {r[4]:>7.1f} {r[5]:>7.1f} {r[6]:>6.1f} "
-                          f"{r[7]:>8.3f} {r[8]:>6.3f} {r[9]:>8.0f}", flush=True)
+                          f"{r[7]:>8.3f} {r[8]:>6.3f} {r[9]:>8.0f} {r[10]:>6.3f}", flush=True)
     print("\nmean over cases:")
     for m in methods:
         sel = [r for r in rows if r[3] == m]
         print(f"  {m:<8} MPJPE {np.mean([r[4] for r in sel]):.1f}  rootrel {np.mean([r[5] for r in sel]):.1f}  "
               f"PA {np.mean([r[6] for r in sel]):.1f}  worst rootrel {np.max([r[5] for r in sel]):.1f}  "
               f"keywrong {np.mean([r[7] for r in sel]):.3f}  side {np.mean([r[8] for r in sel]):.3f}  "
-              f"fps(min) {np.min([r[9] for r in sel]):.0f}")
+              f"side10 {np.mean([r[10] for r in sel]):.3f}  fps(min) {np.min([r[9] for r in sel]):.0f}")
 
 
 if __name__ == "__main__":

@@ -48,10 +48,11 @@ def procrustes_mpjpe_mm(pred, true) -> float:
     return float(np.mean(np.concatenate(errs)) * 1000) if errs else float("nan")
 
 
-def wrong_side_fraction(pred, true) -> float:
+def wrong_side_fraction(pred, true, min_dz_m: float = 0.02) -> float:
     """Fraction of (frame, non-root joint) whose depth order relative to its
     parent differs from the truth's (near/far chosen wrong), counted where the
-    true depth difference exceeds 2 cm."""
+    true depth difference exceeds ``min_dz_m`` (2 cm: a bone within about a
+    degree of the image plane has no meaningful side)."""
     pred, true = np.asarray(pred, float), np.asarray(true, float)
     wrong = total = 0
     for j, p in enumerate(PARENTS):
@@ -59,7 +60,7 @@ def wrong_side_fraction(pred, true) -> float:
             continue
         dz_t = true[:, j, 2] - true[:, p, 2]
         dz_p = pred[:, j, 2] - pred[:, p, 2]
-        ok = np.isfinite(dz_t) & np.isfinite(dz_p) & (np.abs(dz_t) > 0.02)
+        ok = np.isfinite(dz_t) & np.isfinite(dz_p) & (np.abs(dz_t) > min_dz_m)
         wrong += int((np.sign(dz_t[ok]) != np.sign(dz_p[ok])).sum())
         total += int(ok.sum())
     return wrong / total if total else float("nan")
