@@ -244,16 +244,15 @@ def posture_cost(joint: int, cand_cam: np.ndarray, joints_cam: np.ndarray) -> np
 
     Shapes as :func:`violation`; returns shape (...).
     """
-    X = joints_cam
-    if joint in _FOREARM_PRIOR and FOREARM_W > 0:
-        elbow = _FOREARM_PRIOR[joint]
-        right, up, fwd = body_frame(X[..., J["right_shoulder"], :], X[..., J["left_shoulder"], :], X[..., J["chest"], :])
-        f = _dot(_unit(cand_cam - X[..., elbow, :]), fwd)
-        return FOREARM_W * np.square(np.maximum(0.0, -f - FOREARM_MARGIN) / FOREARM_SCALE)
-    if joint not in _PRIOR_BY_INDEX:
+    forearm = joint in _FOREARM_PRIOR and FOREARM_W > 0
+    if not forearm and joint not in _PRIOR_BY_INDEX:
         return np.zeros(cand_cam.shape[:-1])
-    parent, w, scale = _PRIOR_BY_INDEX[joint]
+    X = joints_cam
     right, up, fwd = body_frame(X[..., J["right_shoulder"], :], X[..., J["left_shoulder"], :], X[..., J["chest"], :])
+    if forearm:
+        f = _dot(_unit(cand_cam - X[..., _FOREARM_PRIOR[joint], :]), fwd)
+        return FOREARM_W * np.square(np.maximum(0.0, -f - FOREARM_MARGIN) / FOREARM_SCALE)
+    parent, w, scale = _PRIOR_BY_INDEX[joint]
     neutral = w[0] * right + w[1] * up + w[2] * fwd
     d = _unit(cand_cam - X[..., parent, :])
     ang = np.arccos(np.clip(_dot(d, neutral), -1, 1))
