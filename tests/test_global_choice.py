@@ -45,7 +45,7 @@ def test_group_candidates_equal_every_combination_placed_from_scratch(dance):
     for level in gc.GROUP_LEVELS:
         picked = []
         for g in level:
-            cand, unary, combos = gc._group_candidates(g, rays, X, L, 1.0)
+            cand, unary, combos = gc._group_candidates(g, rays, X, L)
             want_cand, want_unary = _brute_force(g, rays, X, L)
             assert combos.shape == (2 ** len(g), len(g))
             np.testing.assert_allclose(unary, want_unary, rtol=1e-12, atol=1e-12)

@@ -240,9 +240,12 @@ def _motion_state(cand, parent_cam, trunk_axes):
                            np.sqrt(1.0 - CAMERA_PATH_SHARE) * rel.reshape(N, C, 3 * G)], axis=-1)
 
 
-def _group_candidates(group, rays, X, L, w_acc):
+def _group_candidates(group, rays, X, L):
     """Every near/far combination of a group's joints.
 
+    group : joint indices, each after its parent; rays : (N, 16, 3) unit, camera
+    frame; X : (N, 16, 3) metres, the joints placed so far; L : (16,) metres,
+    each joint's bone length to its parent.
     Returns cand (N, C, G, 3) metres, unary (N, C), combos (C, G) of 0 near / 1 far,
     with C = 2^G; each joint's candidates are intersected from its parent's
     position in the same combination (or from X when the parent is outside the group).
@@ -351,7 +354,7 @@ def lift_global(uv: np.ndarray, camera: Camera, skeleton: Skeleton, *, fps: floa
         cost = np.zeros(N)
         for level in GROUP_LEVELS:                 # each group's best combination, in order
             for g in level:
-                cand, unary, _ = _group_candidates(g, rays, Xk, L, w_acc)
+                cand, unary, _ = _group_candidates(g, rays, Xk, L)
                 pick = np.argmin(unary, axis=1)
                 cost += unary[np.arange(N), pick]
                 Xk[:, list(g)] = cand[np.arange(N), pick]
@@ -374,7 +377,7 @@ def lift_global(uv: np.ndarray, camera: Camera, skeleton: Skeleton, *, fps: floa
     trunk_axes = np.stack(body_frame(X[:, key[0]], X[:, key[1]], X[:, key[2]]), axis=-1)
     gait_info = {"applied": False}
     for li, level in enumerate(GROUP_LEVELS):
-        per_group = [_group_candidates(g, rays, X, L, w_acc) for g in level]
+        per_group = [_group_candidates(g, rays, X, L) for g in level]
         if ARM_LEVEL == li and GAIT_W > 0:        # the legs are placed: does the body walk?
             thighs, gait_info = gait_thighs(X, fps, trunk_axes[:, :, 2])
             for g, (cand, unary, _) in zip(level, per_group) if thighs is not None else ():

@@ -176,9 +176,13 @@ class SyntheticCase:
         }
 
 
+def _real(value) -> bool:
+    """Whether ``value`` is a finite real number (not a bool, not a string)."""
+    return not isinstance(value, bool) and isinstance(value, (int, float, np.number)) and bool(np.isfinite(value))
+
+
 def _positive(name, value):
-    if isinstance(value, bool) or not isinstance(value, (int, float, np.number)) \
-            or not np.isfinite(value) or value <= 0:
+    if not _real(value) or value <= 0:
         raise InputError(f"{name} must be a positive number, got {value!r}")
     return float(value)
 
@@ -245,16 +249,13 @@ def synthesize(joints_world, fps, *, yaw_deg=0.0, pitch_deg=0.0, distance_m=4.5,
     fps = _positive("fps", fps)
     distance_m = _positive("distance_m", distance_m)
     focal_px = _positive("focal_px", focal_px)
-    if isinstance(yaw_deg, bool) or not isinstance(yaw_deg, (int, float, np.number)) or not np.isfinite(yaw_deg):
+    if not _real(yaw_deg):
         raise InputError(f"yaw_deg must be a finite number of degrees, got {yaw_deg!r}")
-    if isinstance(pitch_deg, bool) or not isinstance(pitch_deg, (int, float, np.number)) \
-            or not np.isfinite(pitch_deg) or abs(pitch_deg) >= 80:
+    if not _real(pitch_deg) or abs(pitch_deg) >= 80:
         raise InputError(f"pitch_deg must be a number of degrees between -80 and 80, got {pitch_deg!r}")
-    if isinstance(noise_px, bool) or not isinstance(noise_px, (int, float, np.number)) \
-            or not np.isfinite(noise_px) or noise_px < 0:
+    if not _real(noise_px) or noise_px < 0:
         raise InputError(f"noise_px must be a non-negative number of pixels, got {noise_px!r}")
-    if isinstance(missing_frac, bool) or not isinstance(missing_frac, (int, float, np.number)) \
-            or not 0 <= missing_frac <= 1:
+    if not _real(missing_frac) or not 0 <= missing_frac <= 1:
         raise InputError(f"missing_frac must be a fraction between 0 and 1, got {missing_frac!r}")
     try:
         w, h = (int(v) for v in image_size)
