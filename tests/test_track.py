@@ -19,7 +19,7 @@ from humanimation.skeleton import JOINT_INDEX, JOINT_NAMES
 from humanimation.track import STATUS, PassSettings, TrackOptions, longest_runs, track, track_plain_lk
 from humanimation.track.passes import LOST_CODES
 from humanimation.track.constraints import SkeletonLimits, bone_lengths, check_step
-from humanimation.track.reference import joints_from_body25b
+from humanimation.track.reference import joints_from_body25b, joints_from_named
 from humanimation.track.tracker import from_work, to_work
 
 W = H = 200
@@ -232,11 +232,34 @@ def test_body25b_mapping_trunk_points():
     k[18, :2], k[17, :2] = (20, -60), (20, -20)  # head top, upper neck
     j = joints_from_body25b(k)
     assert np.allclose(j[JOINT_INDEX["neck"]], (20, 0))
-    assert np.allclose(j[JOINT_INDEX["chest"]], (20, 20))               # half of 40 px below
+    assert np.allclose(j[JOINT_INDEX["chest"]], (20, 38.22), atol=0.01)   # 0.382 of the way to the hips
     assert np.allclose(j[JOINT_INDEX["abdomen"]], (20, 100 - 100 * 0.06 / 0.288))
     assert np.allclose(j[JOINT_INDEX["head"]], (20, -40))
     k[9, 2] = 0                                                          # undetected
     assert np.isnan(joints_from_body25b(k)[JOINT_INDEX["left_wrist"]]).all()
+
+
+def test_reference_trunk_rule_commutes_with_projection():
+    # The trunk points are fractions along the shoulder-hip line, so deriving them from
+    # projected markers gives the projection of the ones derived in 3D -- also for a
+    # person turned side-on, whose image shoulder width shrinks (the old "half a
+    # shoulder width below" rule put the 2D chest 34 px off here).
+    from humanimation.camera import Camera
+    cam = Camera(np.array([[1000.0, 0, 640], [0, 1000, 360], [0, 0, 1]]), (1280, 720))
+    c, s = np.cos(np.radians(75)), np.sin(np.radians(75))       # turned 75 deg about the vertical
+    R = np.array([[c, 0, s], [0, 1, 0], [-s, 0, c]])
+    local = {"right_shoulder": (-0.19, -0.5, 0), "left_shoulder": (0.19, -0.5, 0), "right_hip": (-0.1, 0, 0),
+             "left_hip": (0.1, 0, 0), "head_top": (0, -0.8, 0), "upper_neck": (0, -0.62, 0.02)}
+    names = ["right_elbow", "right_wrist", "left_elbow", "left_wrist", "right_knee", "right_ankle",
+             "left_knee", "left_ankle"]
+    local.update({n: (0.0, 0.3, 0.0) for n in names})
+    pts3 = {n: R @ np.array(v) + (0, 0, 4.0) for n, v in local.items()}
+    pts2 = {n: cam.project(p[None])[0] for n, p in pts3.items()}
+    j3 = joints_from_named(pts3)
+    j2 = joints_from_named(pts2)
+    for name in ("neck", "chest", "abdomen"):
+        proj = cam.project(j3[JOINT_INDEX[name]][None])[0]
+        assert np.linalg.norm(proj - j2[JOINT_INDEX[name]]) < 1.0, name
 
 
 # ---- annotations ------------------------------------------------------------------------------

@@ -5,11 +5,19 @@ tracks with it.  Trunk points follow the definitions of
 :mod:`humanimation.skeleton` (docs/conventions.md):
 
 * neck = shoulder midpoint (the skeleton's neck sits on the shoulder line);
-* chest = half a shoulder width below the shoulder midpoint, towards the
-  hip midpoint;
-* abdomen = hip midpoint raised toward the shoulder midpoint by
-  ``0.06 / 0.288`` of the shoulder-to-hip distance (pelvis rise over
-  shoulder-to-hip height, as in the skeleton's proportions);
+* chest = shoulder midpoint lowered toward the hip midpoint by
+  ``CHEST_FRACTION`` (0.382) of the shoulder-to-hip distance, and
+  abdomen = hip midpoint raised toward the shoulder midpoint by
+  ``ABDOMEN_FRACTION`` (0.06 / 0.288), the rules of the keypoint importers
+  (:mod:`humanimation.io.keypoints.mapping`).  Both are fractions along the
+  shoulder-hip line, so the 2D rule applied to 2D keypoints gives (nearly:
+  up to perspective) the projection of the 3D rule applied to 3D markers.
+  The chest used to be half a shoulder width below the shoulder midpoint:
+  in the image that width shrinks as the person turns and the derived chest
+  rose toward the shoulder line, a key triangle no rigid triangle projects
+  to, which P3P explained by tilting the trunk (the Pose2Sim clip, 2D
+  reference lifted with the height: root-relative MPJPE cam01 / cam02
+  125 / 165 mm with the old rule; benchmarks/track.py for the new);
 * head = head centre, the midpoint of BODY_25B's head top and upper neck.
 
 The same rules map 3D markers (Pose2Sim TRC: ``Head`` = head top, ``Neck``
@@ -20,6 +28,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..io.keypoints.mapping import ABDOMEN_FRACTION, CHEST_FRACTION
 from ..skeleton import JOINT_INDEX, NUM_JOINTS
 
 #: BODY_25B keypoint indices (OpenPose experimental models).
@@ -35,7 +44,6 @@ LIMB_JOINTS: tuple[str, ...] = ("right_shoulder", "right_elbow", "right_wrist", 
                                 "left_hip", "left_knee", "left_ankle")
 LIMB_INDEX = np.array([JOINT_INDEX[n] for n in LIMB_JOINTS])
 
-_PELVIS_RISE_FRACTION = 0.06 / 0.288
 
 
 def joints_from_named(points: dict[str, np.ndarray]) -> np.ndarray:
@@ -56,12 +64,9 @@ def joints_from_named(points: dict[str, np.ndarray]) -> np.ndarray:
         out[..., JOINT_INDEX[n], :] = points[n]
     s_mid = 0.5 * (points["right_shoulder"] + points["left_shoulder"])
     h_mid = 0.5 * (points["right_hip"] + points["left_hip"])
-    width = np.linalg.norm(points["right_shoulder"] - points["left_shoulder"], axis=-1, keepdims=True)
-    down = h_mid - s_mid
-    down = down / np.linalg.norm(down, axis=-1, keepdims=True)
     out[..., JOINT_INDEX["neck"], :] = s_mid
-    out[..., JOINT_INDEX["chest"], :] = s_mid + 0.5 * width * down
-    out[..., JOINT_INDEX["abdomen"], :] = h_mid + _PELVIS_RISE_FRACTION * (s_mid - h_mid)
+    out[..., JOINT_INDEX["chest"], :] = s_mid + CHEST_FRACTION * (h_mid - s_mid)
+    out[..., JOINT_INDEX["abdomen"], :] = h_mid + ABDOMEN_FRACTION * (s_mid - h_mid)
     out[..., JOINT_INDEX["head"], :] = 0.5 * (points["head_top"] + points["upper_neck"])
     return out
 
