@@ -80,6 +80,27 @@ def test_forearm_prior_charges_only_a_hand_well_behind_the_trunk():
     assert limits.posture_cost(J["right_elbow"], X[:, J["right_elbow"]], X)[0] > 0
 
 
+def test_head_prior_prefers_the_head_centre_forward_of_the_neck():
+    from humanimation.lift import limits
+    from humanimation.skeleton import JOINT_INDEX as J
+    # trunk facing -z (toward a camera at the origin): right = -x, up = -y, forward = -z
+    X = np.full((1, NUM_JOINTS, 3), np.nan)
+    X[0, J["right_shoulder"]] = [-0.18, -0.3, 4.0]
+    X[0, J["left_shoulder"]] = [0.18, -0.3, 4.0]
+    X[0, J["chest"]] = [0.0, -0.12, 4.0]
+    X[0, J["neck"]] = [0.0, -0.3, 4.0]
+
+    def cost(forward_deg):                              # head 0.2 m from the neck, leaning forward
+        a = np.radians(forward_deg)
+        head = X[0, J["neck"]] + 0.2 * np.array([0.0, -np.cos(a), -np.sin(a)])
+        return limits.posture_cost(J["head"], head[None], X)[0]
+
+    assert cost(30.0) == pytest.approx(0.0, abs=1e-12)
+    assert cost(0.0) == pytest.approx((30 / 40) ** 2)                 # straight up: 30 deg off, scale 40
+    # a head centre seen in front of the neck beats its mirror behind it
+    assert cost(30.0) < cost(-30.0) == pytest.approx((60 / 40) ** 2)
+
+
 def test_planted_ankles_weigh_only_frames_where_the_ankle_image_stands_still():
     from humanimation.camera import Camera
     from humanimation.skeleton import JOINT_INDEX as J

@@ -188,6 +188,18 @@ def _knee_hinge_violation(thigh, shank, flex_axis):
     return np.maximum(hinge - KNEE_HINGE_DEG * _DEG, 0) * weight
 
 
+#: The head's neutral direction leans forward of the trunk's up axis by about
+#: 30 degrees (the ``head`` row of :data:`_PRIOR`): the head's *centre*
+#: (docs/conventions.md; what detectors give: the ears' or eyes' midpoint, or
+#: head top + upper neck) sits in front of the shoulder midpoint.  The
+#: Pose2Sim markers put it 29 / 34 / 42 degrees forward (10th / 50th / 90th
+#: percentile); the CMU rigs' ``Head`` joint is the skull base instead, 4-22
+#: degrees back.  Measured, neutral straight up / 20 / 30 degrees forward:
+#: benchmarks/track.py, the 2D reference lifted with the height (root-relative
+#: mm, cam01 / cam02) 101.6 / 136.3, 100.2 / 129.0, 88.8 / 129.0 (head 122 -> 89
+#: and 351 -> 208 mm); benchmarks/reconstruct.py, 2 px, mean of the 8 cases,
+#: height only 58.7 / 58.8 / 58.7, exact lengths 43.4 / 43.6 / 44.1.
+HEAD_FORWARD_DEG = 30.0
 #: Soft posture prior: (joint, parent-relative neutral direction in the trunk
 #: frame as (right, up, forward) weights, scale in degrees).  The neutral
 #: directions are those of a standing body; "side" flips the
@@ -202,7 +214,7 @@ def _knee_hinge_violation(thigh, shank, flex_axis):
 #: from its neutral, limbs often do, so their scales are wide.
 _PRIOR = {
     "neck": ((0.0, 1.0, 0.0), 30.0),
-    "head": ((0.0, 1.0, 0.0), 40.0),
+    "head": ((0.0, np.cos(HEAD_FORWARD_DEG * _DEG), np.sin(HEAD_FORWARD_DEG * _DEG)), 40.0),
     "abdomen": ((0.0, -1.0, 0.0), 20.0),
     "right_hip": ((0.55, -0.75, 0.35), 25.0),
     "left_hip": ((-0.55, -0.75, 0.35), 25.0),
