@@ -95,10 +95,13 @@ def test_head_prior_prefers_the_head_centre_forward_of_the_neck():
         head = X[0, J["neck"]] + 0.2 * np.array([0.0, -np.cos(a), -np.sin(a)])
         return limits.posture_cost(J["head"], head[None], X)[0]
 
-    assert cost(30.0) == pytest.approx(0.0, abs=1e-12)
-    assert cost(0.0) == pytest.approx((30 / 40) ** 2)                 # straight up: 30 deg off, scale 40
-    # a head centre seen in front of the neck beats its mirror behind it
-    assert cost(30.0) < cost(-30.0) == pytest.approx((60 / 40) ** 2)
+    # free from 10 degrees back (a skull-base head joint) to 35 forward (a detector's head centre)
+    for a in (-10.0, 0.0, 12.5, 34.9):
+        assert cost(a) == pytest.approx(0.0, abs=1e-12), a
+    assert cost(45.0) == pytest.approx((10 / 40) ** 2)                # 10 deg past the cone, scale 40
+    assert cost(-30.0) == pytest.approx((20 / 40) ** 2)
+    # a head centre seen 34 deg in front of the neck beats its mirror behind it
+    assert cost(34.0) < cost(-34.0)
 
 
 def test_planted_ankles_weigh_only_frames_where_the_ankle_image_stands_still():

@@ -188,18 +188,24 @@ def _knee_hinge_violation(thigh, shank, flex_axis):
     return np.maximum(hinge - KNEE_HINGE_DEG * _DEG, 0) * weight
 
 
-#: The head's neutral direction leans forward of the trunk's up axis by about
-#: 30 degrees (the ``head`` row of :data:`_PRIOR`): the head's *centre*
-#: (docs/conventions.md; what detectors give: the ears' or eyes' midpoint, or
-#: head top + upper neck) sits in front of the shoulder midpoint.  The
-#: Pose2Sim markers put it 29 / 34 / 42 degrees forward (10th / 50th / 90th
-#: percentile); the CMU rigs' ``Head`` joint is the skull base instead, 4-22
-#: degrees back.  Measured, neutral straight up / 20 / 30 degrees forward:
-#: benchmarks/track.py, the 2D reference lifted with the height (root-relative
-#: mm, cam01 / cam02) 101.6 / 136.3, 100.2 / 129.0, 88.8 / 129.0 (head 122 -> 89
-#: and 351 -> 208 mm); benchmarks/reconstruct.py, 2 px, mean of the 8 cases,
-#: height only 58.7 / 58.8 / 58.7, exact lengths 43.4 / 43.6 / 44.1.
-HEAD_FORWARD_DEG = 30.0
+#: The head's *centre* (docs/conventions.md) sits anywhere from straight above
+#: the neck to well in front of it, depending on who marks it: the CMU rigs'
+#: ``Head`` joint is the skull base, 4-22 degrees behind the trunk's up axis
+#: (medians of the shared clips, sagittal angle of neck -> head); the
+#: Pose2Sim markers' head centre (head top + upper neck, what detectors give)
+#: 29 / 34 / 42 degrees in front (10th / 50th / 90th percentile).  So the
+#: head's posture cost is free within HEAD_FREE_DEG of a direction
+#: HEAD_FORWARD_DEG forward of up (a cone from 10 degrees back to 35 forward)
+#: and grows with the angle beyond it.  With the neutral straight up, a head
+#: centre 34 degrees forward cost as much as its mirror 34 degrees back, and
+#: the mirror was chosen.  Measured (neutral up, no free cone / this / 30
+#: degrees forward without a cone): benchmarks/track.py, the 2D reference
+#: lifted with the height, root-relative mm cam01 / cam02 101.6 / 136.3,
+#: 100.2 / 129.0, 88.8 / 129.0; benchmarks/reconstruct.py, mean of the 8 cases,
+#: exact 2D exact lengths 28.2 / 28.2 / 30.1, 2 px 43.4 / 43.4 / 44.1, height
+#: only 2 px 58.7 / 58.7 / 58.7 (the 30-degree prior moves the CMU heads).
+HEAD_FORWARD_DEG = 12.5
+HEAD_FREE_DEG = 22.5
 #: Soft posture prior: (joint, parent-relative neutral direction in the trunk
 #: frame as (right, up, forward) weights, scale in degrees).  The neutral
 #: directions are those of a standing body; "side" flips the
@@ -228,6 +234,7 @@ _PRIOR_PARENT = {"neck": "chest", "head": "neck", "abdomen": "chest", "right_hip
                  "right_knee": "right_hip", "left_knee": "left_hip"}
 _PRIOR_BY_INDEX = {J[n]: (J[_PRIOR_PARENT[n]], np.asarray(v) / np.linalg.norm(v), s * _DEG)
                    for n, (v, s) in _PRIOR.items()}
+
 
 
 #: Hands work in front of the body: the forearm (elbow -> wrist) points forward of
@@ -268,4 +275,6 @@ def posture_cost(joint: int, cand_cam: np.ndarray, joints_cam: np.ndarray) -> np
     neutral = w[0] * right + w[1] * up + w[2] * fwd
     d = _unit(cand_cam - X[..., parent, :])
     ang = np.arccos(np.clip(_dot(d, neutral), -1, 1))
+    if joint == J["head"]:
+        ang = np.maximum(ang - HEAD_FREE_DEG * _DEG, 0.0)
     return np.square(ang / scale)
