@@ -5,6 +5,7 @@ import numpy as np
 import pytest
 
 import humanimation.lift.global_choice as gc
+from humanimation.lift import pose_prior
 from humanimation.errors import InputError
 from humanimation.metrics import root_relative_mpjpe_mm
 from humanimation.mocap.synthetic import load_clip, shared_data_dir, synthesize
@@ -69,8 +70,10 @@ def test_tilt_cost_charges_only_a_top_leaning_away():
 
 
 def test_frontal_walk_seen_from_above_keeps_its_trunk_leaning_toward_the_camera(walk, monkeypatch):
-    # measured (200 frames, 2 px, exact lengths): without the prior the mirrored trunk
-    # (top away) is chosen in every frame, 187 mm; with it 23 mm, the true tilt in every frame
+    # measured (200 frames, 2 px, exact lengths): without the tilt prior (and the learned
+    # pose prior, which alone keeps the true tilt in 69 % of these frames) the mirrored
+    # trunk (top away) is chosen in every frame, 187 mm; with it 23 mm, the true tilt in
+    # every frame
     X, fps = walk
     case = synthesize(X, fps, pitch_deg=20, noise_px=2.0, rng=0)
     T = case.joints_cam
@@ -83,6 +86,7 @@ def test_frontal_walk_seen_from_above_keeps_its_trunk_leaning_toward_the_camera(
 
     with_prior, toward = run()
     monkeypatch.setattr(gc, "TILT_W", 0.0)
+    monkeypatch.setattr(pose_prior, "WEIGHT", 0.0)
     without, toward0 = run()
     assert np.all((0.5 * (T[:, J["right_shoulder"]] + T[:, J["left_shoulder"]]) - T[:, J["chest"]])[:, 2] < 0)
     assert toward0 < 0.1 and toward > 0.95

@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 
 import humanimation.lift.global_choice as gc
+from humanimation.lift import pose_prior
 from humanimation.lift.limits import body_frame
 from humanimation.mocap.synthetic import load_clip, shared_data_dir, synthesize
 from humanimation.reconstruct import reconstruct
@@ -50,7 +51,10 @@ def test_gait_cost_charges_an_arm_swinging_with_its_own_leg():
 
 def test_walk_seen_from_the_front_swings_its_arms_the_right_way(monkeypatch):
     # measured (400 frames, exact 2D): without it the right arm is mirrored for the whole
-    # clip (right elbow 96 mm off on average); with it 33 mm
+    # clip (right elbow 96 mm off on average); with it 33 mm.  (The learned pose prior
+    # alone also gets this arm right, 10.7 mm with or without the coupling: it is off here,
+    # so that what is tested is the coupling.)
+    monkeypatch.setattr(pose_prior, "WEIGHT", 0.0)
     case, fps = _clip("cmu_02_01_walk", n=400)
     T = case.joints_cam
 

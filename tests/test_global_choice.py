@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 
 import humanimation.lift.global_choice as gc
+from humanimation.lift import pose_prior
 from humanimation.calibrate.p3p import key_triangle_poses
 from humanimation.lift.expand import candidates_for, posture_costs
 from humanimation.mocap.synthetic import load_clip, shared_data_dir, synthesize
@@ -26,7 +27,7 @@ def _brute_force(group, rays, X, L):
         u = np.zeros(len(X))
         for i, j in enumerate(group):
             cj, rs, viol = candidates_for(j, rays, Xc, L[j])
-            uj = gc._unary(viol, rs.lengthened_m, L[j]) + posture_costs(j, cj, Xc)
+            uj = gc._unary(viol, rs.lengthened_m, L[j]) + posture_costs(j, cj, Xc) + pose_prior.costs(j, cj, Xc)
             u += np.nan_to_num(uj[:, combo[i]], nan=0.0)
             Xc[:, j] = cj[:, combo[i]]
         unary.append(u)

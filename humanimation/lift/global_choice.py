@@ -38,6 +38,7 @@ import numpy as np
 from ..calibrate.p3p import key_triangle_poses
 from ..camera import Camera
 from ..skeleton import JOINT_NAMES, KEY_JOINTS, NUM_JOINTS, PARENTS, Skeleton
+from . import pose_prior
 from .expand import candidates_for, posture_costs
 from .limits import body_frame, sagittal_angle
 from .viterbi import viterbi2
@@ -259,7 +260,8 @@ def _group_candidates(group, rays, X, L):
         grown = {}
         for prefix, (Xc, cost) in states.items():
             cj, rs, viol = candidates_for(j, rays, Xc, L[j])
-            u = np.nan_to_num(_unary(viol, rs.lengthened_m, L[j]) + posture_costs(j, cj, Xc), nan=0.0)
+            u = np.nan_to_num(_unary(viol, rs.lengthened_m, L[j]) + posture_costs(j, cj, Xc)
+                              + pose_prior.costs(j, cj, Xc), nan=0.0)
             for k in (0, 1):
                 Xn = Xc.copy()
                 Xn[:, j] = cj[:, k]

@@ -1,0 +1,276 @@
+"""A pose prior learned from motion capture: how likely a bone's direction is
+in the body's frame, given its parent bone's.
+
+For each limb and the spine, neck and head, the unit direction of the bone
+(parent joint -> joint) in a body frame of :mod:`.limits` -- the trunk frame
+for the arms, spine, neck and head, the pelvis frame for the legs -- and, for
+the second bone of a chain (forearm, shank, head), that of the bone above it
+too.  Left bones are mirrored onto the right (their ``right`` coordinate
+negated), so both sides share one table.  The density is a Gaussian kernel
+estimate over directions sampled from motion capture (``SAMPLES_PER_KIND``
+per kind, bandwidth ``BANDWIDTH`` on the unit vectors' coordinates), and a
+candidate's cost is ``-WEIGHT x log p(bone | bone above)`` (the conditional:
+the joint density of the pair less the upper bone's own), floored at the
+density ``FLOOR`` so that one odd pose costs at most ``-WEIGHT log FLOOR``.
+
+The log density is tabulated on a grid of each direction's two angles about
+the body's right axis (:func:`angles`: elevation toward ``right``, azimuth
+from ``down`` toward ``forward`` -- hanging and swinging limbs sit far from
+the grid's poles), ``GRID_DEG`` apart for one bone and ``PAIR_GRID_DEG`` for
+a pair (a 4-D table), and read by (multi)linear interpolation: evaluating the
+kernel sum itself at every candidate made the whole method 4x slower.
+
+The tables ship in ``humanimation/data/pose_prior/pose_prior.npz``, built by
+:func:`build` from the three CMU clips of ``shared/data/mocap/asfamc/``
+(charleston, lambada, zombie walk: 4 244 frames at 120 fps, every 4th taken)
+-- none of the four clips ``benchmarks/reconstruct.py`` measures on
+(``python -m humanimation.lift.pose_prior OUT.npz`` rebuilds it; its README
+carries CMU's acknowledgement).  It adds to the hand-written joint limits
+and posture prior of :mod:`.limits` in the ``global`` and ``sequence``
+methods' choices; the ``seed`` method does not use it.
+
+Measured (benchmarks/reconstruct.py, the 4 shared BVH clips x yaw 0 / 60,
+mean root-relative MPJPE of the 8 cases, mm, without / with; side = the
+fraction of joint-frames on the wrong side of their parent): exact 2D exact
+lengths 28.2 / 27.6 (worst 84.7 / 74.8, side 0.070 / 0.058); 2 px exact
+lengths 43.4 / 41.1 (side 0.165 / 0.133); 5 px 62.8 / 61.3; height only 2 px
+58.7 / 57.8 (side 0.190 / 0.159), noise seed 1 59.9 / 58.5; no camera 59.0 /
+58.3; 20 % missing 63.5 / 62.4; camera 20 deg down, 2 px, exact lengths 39.7
+/ 37.9, height only 83.5 / 84.9 (worse).  benchmarks/track.py's 2D reference
+lifted with the height: cam01 100.2 / 93.4, cam02 129.0 / 138.4 (mixed).
+Kernel sums evaluated directly (no grid): 2 px exact lengths 40.2; bandwidth
+0.1 / 0.25: 41.0 / 41.3; weight 0.25 / 1 / 2: 41.9 / 46.7 / 45.4 (with the
+kernel sums).
+"""
+
+from __future__ import annotations
+
+from functools import lru_cache
+from pathlib import Path
+
+import numpy as np
+
+from ..skeleton import JOINT_INDEX as J
+from ..skeleton import JOINT_NAMES, PARENTS
+from .limits import body_frame
+
+#: Kernel bandwidth, in the units of the unit vectors' coordinates.
+BANDWIDTH = 0.15
+#: Weight of -log p in the choices' dimensionless costs.
+WEIGHT = 0.5
+#: Density floor (relative to a kernel's peak): the most one bone can cost is -WEIGHT log FLOOR.
+FLOOR = 1e-6
+#: Directions kept per kind (a random subset, seed 0).
+SAMPLES_PER_KIND = 1500
+#: Grid spacing of the tables, degrees: one bone's direction / a pair's.
+GRID_DEG = 5.0
+PAIR_GRID_DEG = 15.0
+
+PRIOR_PATH = Path(__file__).resolve().parents[1] / "data" / "pose_prior" / "pose_prior.npz"
+
+#: joint -> (body frame, the joint whose bone is the one above, or None)
+_SPEC: dict[int, tuple[str, int | None]] = {J["abdomen"]: ("trunk", None), J["neck"]: ("trunk", None),
+                                            J["head"]: ("trunk", J["neck"])}
+for _s in ("right", "left"):
+    _SPEC[J[f"{_s}_elbow"]] = ("trunk", None)
+    _SPEC[J[f"{_s}_wrist"]] = ("trunk", J[f"{_s}_elbow"])
+    _SPEC[J[f"{_s}_knee"]] = ("pelvis", None)
+    _SPEC[J[f"{_s}_ankle"]] = ("pelvis", J[f"{_s}_knee"])
+
+
+def kind(joint: int) -> str:
+    """The table a joint's bone uses: its name without the side ("wrist", "head")."""
+    return JOINT_NAMES[joint].replace("right_", "").replace("left_", "")
+
+
+def _frame(which: str, X: np.ndarray):
+    if which == "trunk":
+        return body_frame(X[..., J["right_shoulder"], :], X[..., J["left_shoulder"], :], X[..., J["chest"], :])
+    rh, lh = X[..., J["right_hip"], :], X[..., J["left_hip"], :]
+    return body_frame(rh, lh, 0.5 * (rh + lh), X[..., J["abdomen"], :])
+
+
+def _coords(d: np.ndarray, frame, mirror: bool) -> np.ndarray:
+    d = d / np.linalg.norm(d, axis=-1, keepdims=True)
+    c = np.stack([np.einsum("...i,...i->...", d, axis) for axis in frame], axis=-1)
+    if mirror:
+        c[..., 0] = -c[..., 0]
+    return c
+
+
+def features(joint: int, cand_cam: np.ndarray, joints_cam: np.ndarray, *, with_upper: bool = True) -> np.ndarray:
+    """Direction features of candidate positions of ``joint``.
+
+    cand_cam : (..., 3) metres, camera frame; joints_cam : (..., 16, 3) metres
+    with the body frame's joints, the parent and the upper bone placed.
+    Returns (..., 3) -- the bone's unit direction as (right, up, forward) in
+    the body frame, mirrored for left joints -- or (..., 6) with the upper
+    bone's first when the joint has one and ``with_upper``.  NaN where undefined.
+    """
+    which, upper = _SPEC[joint]
+    frame = _frame(which, joints_cam)
+    mirror = JOINT_NAMES[joint].startswith("left_")
+    c = _coords(cand_cam - joints_cam[..., PARENTS[joint], :], frame, mirror)
+    if upper is None or not with_upper:
+        return c
+    cu = _coords(joints_cam[..., upper, :] - joints_cam[..., PARENTS[upper], :], frame, mirror)
+    cu, c = np.broadcast_arrays(cu, c)
+    return np.concatenate([cu, c], axis=-1)
+
+
+def angles(c: np.ndarray) -> np.ndarray:
+    """(..., 2) radians (elevation toward +right in [-pi/2, pi/2], azimuth from
+    down toward forward in [-pi, pi)) of unit (right, up, forward) coordinates (..., 3)."""
+    el = np.arcsin(np.clip(c[..., 0], -1.0, 1.0))
+    az = np.arctan2(c[..., 2], -c[..., 1])
+    return np.stack([el, az], axis=-1)
+
+
+def _grid_axes(step_deg: float) -> tuple[np.ndarray, np.ndarray]:
+    """Cell-centre elevations and azimuths, radians."""
+    d = np.radians(step_deg)
+    el = -np.pi / 2 + d * (np.arange(int(round(180 / step_deg))) + 0.5)
+    az = -np.pi + d * (np.arange(int(round(360 / step_deg))) + 0.5)
+    return el, az
+
+
+def _unit_from_angles(el: np.ndarray, az: np.ndarray) -> np.ndarray:
+    """Inverse of :func:`angles`: (..., 3) unit (right, up, forward)."""
+    return np.stack([np.sin(el), -np.cos(el) * np.cos(az), np.cos(el) * np.sin(az)], axis=-1)
+
+
+def _kernel_log_density(F: np.ndarray, S: np.ndarray) -> np.ndarray:
+    """log of the mean Gaussian kernel (peak 1) at features F (P, D) over samples S (M, D), in chunks."""
+    out = np.empty(len(F))
+    for i in range(0, len(F), 4096):
+        # |x - s|^2 = |x|^2 + |s|^2 - 2 x.s, with |x|^2 = |s|^2 = D / 3 for D/3 unit vectors
+        d2 = np.maximum(2.0 * (F.shape[1] / 3) - 2.0 * (F[i:i + 4096] @ S.T), 0.0)
+        out[i:i + 4096] = np.log(np.mean(np.exp(-d2 / (2 * BANDWIDTH ** 2)), axis=1) + FLOOR)
+    return out
+
+
+def build(joints_world: list[np.ndarray], *, samples: int = SAMPLES_PER_KIND, seed: int = 0) -> dict[str, np.ndarray]:
+    """The prior's tables from motion capture.
+
+    joints_world : list of (N, 16, 3) metres, any frame (directions are taken in
+    the body's own frames).  Returns {kind: log density on the grid}: shape
+    (E, A) for one bone, (E, A, E, A) for a pair (upper bone first), float32.
+    """
+    X = np.concatenate([np.asarray(x, dtype=float) for x in joints_world])
+    rng = np.random.default_rng(seed)
+    pooled: dict[str, list[np.ndarray]] = {}
+    for j in _SPEC:
+        F = features(j, X[:, j], X)
+        pooled.setdefault(kind(j), []).append(F[np.isfinite(F).all(axis=-1)])
+    out = {}
+    for k, parts in pooled.items():
+        F = np.concatenate(parts)
+        S = F[rng.choice(len(F), min(samples, len(F)), replace=False)]
+        if S.shape[1] == 3:
+            el, az = _grid_axes(GRID_DEG)
+            cells = _unit_from_angles(*np.meshgrid(el, az, indexing="ij"))
+            out[k] = _kernel_log_density(cells.reshape(-1, 3), S).reshape(len(el), len(az)).astype(np.float32)
+        else:
+            el, az = _grid_axes(PAIR_GRID_DEG)
+            u = _unit_from_angles(*np.meshgrid(el, az, indexing="ij")).reshape(-1, 3)
+            pairs = np.concatenate([np.repeat(u, len(u), axis=0), np.tile(u, (len(u), 1))], axis=1)
+            out[k] = _kernel_log_density(pairs, S).reshape(len(el), len(az), len(el), len(az)).astype(np.float32)
+    return out
+
+
+@lru_cache(maxsize=1)
+def tables() -> dict[str, np.ndarray]:
+    """The shipped tables (:data:`PRIOR_PATH`), float64."""
+    with np.load(PRIOR_PATH) as z:
+        return {k: z[k].astype(float) for k in z.files}
+
+
+def _axis_weights(x: np.ndarray, step: float, n: int, wrap: bool):
+    """Lower cell index (..., ) and weight of the upper one for coordinate x (radians)."""
+    lo0 = -np.pi / 2 if not wrap else -np.pi
+    t = (x - lo0) / step - 0.5
+    i = np.floor(t)
+    w = t - i
+    i = i.astype(int)
+    if wrap:
+        return i % n, (i + 1) % n, w
+    return np.clip(i, 0, n - 1), np.clip(i + 1, 0, n - 1), w
+
+
+def _log_density(F: np.ndarray, table: np.ndarray) -> np.ndarray:
+    """Interpolated log density of features F (..., 3 or 6); NaN stays NaN."""
+    shape = F.shape[:-1]
+    F2 = F.reshape(-1, F.shape[-1])
+    out = np.full(len(F2), np.nan)
+    ok = np.isfinite(F2).all(axis=-1)
+    if ok.any():
+        idx = []                                    # per grid axis: (lower, upper, weight)
+        step = np.radians(GRID_DEG if table.ndim == 2 else PAIR_GRID_DEG)
+        for b in range(F2.shape[1] // 3):
+            a = angles(F2[ok, 3 * b:3 * b + 3])
+            idx.append(_axis_weights(a[:, 0], step, table.shape[2 * b], wrap=False))
+            idx.append(_axis_weights(a[:, 1], step, table.shape[2 * b + 1], wrap=True))
+        flat = table.ravel()
+        strides = np.cumprod((1,) + table.shape[::-1])[:-1][::-1]      # C order
+        acc = np.zeros(int(ok.sum()))
+        for corner in range(2 ** len(idx)):
+            w = np.ones_like(acc)
+            at = np.zeros(len(acc), dtype=np.intp)
+            for d, (lo, hi, wd) in enumerate(idx):
+                up = (corner >> d) & 1
+                at += (hi if up else lo) * strides[d]
+                w = w * (wd if up else 1.0 - wd)
+            acc += w * flat[at]
+        out[ok] = acc
+    return out.reshape(shape)
+
+
+#: Joints whose bone is the upper one of a pair: their cost is carried by the
+#: pair's lower joint (which is in the same group of the choices), so they cost 0.
+_UPPER_OF_PAIR = {u for _, u in _SPEC.values() if u is not None}
+
+
+def costs(joint: int, cand_cam: np.ndarray, joints_cam: np.ndarray) -> np.ndarray:
+    """Dimensionless cost of candidate positions of ``joint``.
+
+    cand_cam : (N, C, 3) metres, camera frame (C candidates per frame);
+    joints_cam : (N, 16, 3) metres, the joints placed so far.
+    Returns (N, C): ``-WEIGHT log p`` of the joint's bone -- for the lower joint
+    of a pair (wrist, ankle, head) of the pair (upper bone as placed), the
+    upper bone's own where the lower one is unseen; 0 for the pair's upper
+    joint (elbow, knee, neck: the pair's cost is charged on its lower joint,
+    and the choices add a group's joints up) and joints without a table.
+    """
+    zero = np.zeros(cand_cam.shape[:-1])
+    if joint not in _SPEC or joint in _UPPER_OF_PAIR or WEIGHT == 0:
+        return zero
+    T = tables()
+    X = joints_cam[:, None]                              # (N, 1, 16, 3): broadcast over candidates
+    lp = _log_density(features(joint, cand_cam, X), T[kind(joint)])
+    upper = _SPEC[joint][1]
+    if upper is not None:
+        alone = ~np.isfinite(lp)
+        if alone.any():
+            up = _log_density(features(upper, X[..., upper, :], X), T[kind(upper)])
+            lp = np.where(alone, np.broadcast_to(up, lp.shape), lp)
+    return -WEIGHT * np.nan_to_num(lp, nan=0.0)
+
+
+def main(argv=None) -> int:
+    """Rebuild the shipped tables from the shared ASF/AMC clips: ``python -m humanimation.lift.pose_prior OUT.npz``."""
+    import argparse
+
+    from ..mocap.synthetic import load_mapped_clip, shared_data_dir
+
+    ap = argparse.ArgumentParser(description=main.__doc__)
+    ap.add_argument("out", type=Path)
+    args = ap.parse_args(argv)
+    paths = sorted((shared_data_dir() / "mocap" / "asfamc").glob("*.amc"))
+    clips = [load_mapped_clip(p).joints_world[::4] for p in paths]
+    np.savez_compressed(args.out, **build(clips))
+    print(f"{args.out}: {', '.join(p.name for p in paths)}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
