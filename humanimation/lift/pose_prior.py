@@ -18,7 +18,8 @@ the body's right axis (:func:`angles`: elevation toward ``right``, azimuth
 from ``down`` toward ``forward`` -- hanging and swinging limbs sit far from
 the grid's poles), ``GRID_DEG`` apart for one bone and ``PAIR_GRID_DEG`` for
 a pair (a 4-D table), and read by (multi)linear interpolation: evaluating the
-kernel sum itself at every candidate made the whole method 3x slower (113 against 334 frames/s at 10 000 frames).
+kernel sum itself at every candidate made the whole method 3x slower (113
+against 334 frames/s at 10 000 frames).
 
 The tables ship in ``humanimation/data/pose_prior/pose_prior.npz``, built by
 :func:`build` from the three CMU clips of ``shared/data/mocap/asfamc/``
