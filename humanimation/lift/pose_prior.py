@@ -99,20 +99,20 @@ def _coords(d: np.ndarray, frame, mirror: bool) -> np.ndarray:
     return c
 
 
-def features(joint: int, cand_cam: np.ndarray, joints_cam: np.ndarray, *, with_upper: bool = True) -> np.ndarray:
+def features(joint: int, cand_cam: np.ndarray, joints_cam: np.ndarray) -> np.ndarray:
     """Direction features of candidate positions of ``joint``.
 
     cand_cam : (..., 3) metres, camera frame; joints_cam : (..., 16, 3) metres
     with the body frame's joints, the parent and the upper bone placed.
     Returns (..., 3) -- the bone's unit direction as (right, up, forward) in
     the body frame, mirrored for left joints -- or (..., 6) with the upper
-    bone's first when the joint has one and ``with_upper``.  NaN where undefined.
+    bone's first when the joint has one.  NaN where undefined.
     """
     which, upper = _SPEC[joint]
     frame = _frame(which, joints_cam)
     mirror = JOINT_NAMES[joint].startswith("left_")
     c = _coords(cand_cam - joints_cam[..., PARENTS[joint], :], frame, mirror)
-    if upper is None or not with_upper:
+    if upper is None:
         return c
     cu = _coords(joints_cam[..., upper, :] - joints_cam[..., PARENTS[upper], :], frame, mirror)
     cu, c = np.broadcast_arrays(cu, c)
@@ -187,7 +187,9 @@ def tables() -> dict[str, np.ndarray]:
 
 
 def _axis_weights(x: np.ndarray, step: float, n: int, wrap: bool):
-    """Lower cell index (..., ) and weight of the upper one for coordinate x (radians)."""
+    """Interpolation along one grid axis for coordinates x (...,) radians: the lower and
+    upper cell indices (wrapped around for azimuths, clamped for elevations) and the
+    upper cell's weight."""
     lo0 = -np.pi / 2 if not wrap else -np.pi
     t = (x - lo0) / step - 0.5
     i = np.floor(t)
