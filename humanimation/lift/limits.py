@@ -216,8 +216,9 @@ HEAD_FREE_DEG = 22.5
 #: forward from one tipped back when the body faces the camera (where the
 #: abdomen is derived on the shoulder-hip line instead, the hips are in its
 #: frontal plane: docs/methods.md measures both).  The cost is
-#: (angle to neutral / scale)^2: a spine, neck or pelvis rarely bends far
-#: from its neutral, limbs often do, so their scales are wide.
+#: ((angle to neutral - free angle) / scale)^2, the free angle 0 but for the
+#: head's cone: a spine, neck or pelvis rarely bends far from its neutral,
+#: limbs often do, so their scales are wide.
 _PRIOR = {
     "neck": ((0.0, 1.0, 0.0), 30.0),
     "head": ((0.0, np.cos(HEAD_FORWARD_DEG * _DEG), np.sin(HEAD_FORWARD_DEG * _DEG)), 40.0),
@@ -232,9 +233,11 @@ _PRIOR = {
 _PRIOR_PARENT = {"neck": "chest", "head": "neck", "abdomen": "chest", "right_hip": "abdomen",
                  "left_hip": "abdomen", "right_elbow": "right_shoulder", "left_elbow": "left_shoulder",
                  "right_knee": "right_hip", "left_knee": "left_hip"}
-_PRIOR_BY_INDEX = {J[n]: (J[_PRIOR_PARENT[n]], np.asarray(v) / np.linalg.norm(v), s * _DEG)
+#: Angles (degrees) around a neutral direction that cost nothing.
+_PRIOR_FREE_DEG = {"head": HEAD_FREE_DEG}
+_PRIOR_BY_INDEX = {J[n]: (J[_PRIOR_PARENT[n]], np.asarray(v) / np.linalg.norm(v), s * _DEG,
+                          _PRIOR_FREE_DEG.get(n, 0.0) * _DEG)
                    for n, (v, s) in _PRIOR.items()}
-
 
 
 #: Hands work in front of the body: the forearm (elbow -> wrist) points forward of
@@ -271,10 +274,8 @@ def posture_cost(joint: int, cand_cam: np.ndarray, joints_cam: np.ndarray) -> np
     if forearm:
         f = _dot(_unit(cand_cam - X[..., _FOREARM_PRIOR[joint], :]), fwd)
         return FOREARM_W * np.square(np.maximum(0.0, -f - FOREARM_MARGIN) / FOREARM_SCALE)
-    parent, w, scale = _PRIOR_BY_INDEX[joint]
+    parent, w, scale, free = _PRIOR_BY_INDEX[joint]
     neutral = w[0] * right + w[1] * up + w[2] * fwd
     d = _unit(cand_cam - X[..., parent, :])
     ang = np.arccos(np.clip(_dot(d, neutral), -1, 1))
-    if joint == J["head"]:
-        ang = np.maximum(ang - HEAD_FREE_DEG * _DEG, 0.0)
-    return np.square(ang / scale)
+    return np.square(np.maximum(ang - free, 0.0) / scale)

@@ -45,7 +45,6 @@ LIMB_JOINTS: tuple[str, ...] = ("right_shoulder", "right_elbow", "right_wrist", 
 LIMB_INDEX = np.array([JOINT_INDEX[n] for n in LIMB_JOINTS])
 
 
-
 def joints_from_named(points: dict[str, np.ndarray]) -> np.ndarray:
     """16 joints from named keypoints.
 
