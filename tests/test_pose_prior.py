@@ -68,14 +68,16 @@ def test_left_and_right_share_one_mirrored_table():
 
 def test_pairs_are_charged_on_their_lower_joint():
     X = _standing()
-    for upper in ("right_elbow", "left_knee", "neck"):
+    for upper in ("right_elbow", "left_knee"):
         assert np.all(PP.costs(J[upper], X[:, None, J[upper]], X) == 0.0)
     # an unseen forearm: the upper arm's own density instead of nothing
     wrist = J["right_wrist"]
     cand = np.full((1, 2, 3), np.nan)
     c = PP.costs(wrist, cand, X)
     assert np.all(c > 0) and c[0, 0] == c[0, 1]
-    assert np.all(PP.costs(J["right_hip"], X[:, None, J["right_hip"]], X) == 0.0)   # no table
+    for no_table in ("right_hip", "head"):
+        assert np.all(PP.costs(J[no_table], X[:, None, J[no_table]], X) == 0.0)
+    assert np.all(PP.costs(J["neck"], X[:, None, J["neck"]], X) > 0)      # its own table
 
 
 def test_shipped_tables_are_rebuilt_from_the_shared_clips():
@@ -89,7 +91,7 @@ def test_shipped_tables_are_rebuilt_from_the_shared_clips():
         pytest.skip("shared ASF/AMC clips not present")
     built = PP.build([load_mapped_clip(p).joints_world[::4] for p in paths])
     shipped = PP.tables()
-    assert sorted(built) == sorted(shipped) == ["abdomen", "ankle", "elbow", "head", "knee", "neck", "wrist"]
+    assert sorted(built) == sorted(shipped) == ["abdomen", "ankle", "elbow", "knee", "neck", "wrist"]
     for k in built:
         assert built[k].shape == shipped[k].shape
         np.testing.assert_allclose(built[k], shipped[k], atol=1e-5)

@@ -1,14 +1,13 @@
 """A pose prior learned from motion capture: how likely a bone's direction is
 in the body's frame, given its parent bone's.
 
-For each limb and the spine, neck and head, the unit direction of the bone
+For each limb and the spine and neck, the unit direction of the bone
 (parent joint -> joint) in a body frame of :mod:`.limits` -- the trunk frame
-for the arms, spine, neck and head, the pelvis frame for the legs -- and, for
-the second bone of a chain (forearm, shank, head), that of the bone above it
-too.  Left bones are mirrored onto the right (their ``right`` coordinate
+for the arms, spine and neck, the pelvis frame for the legs -- and, for the
+second bone of a limb (forearm, shank), that of the bone above it too.  Left bones are mirrored onto the right (their ``right`` coordinate
 negated), so both sides share one table.  The density is a Gaussian kernel
-estimate over directions sampled from motion capture (``SAMPLES_PER_KIND``
-per kind, bandwidth ``BANDWIDTH`` on the unit vectors' coordinates), and a
+estimate over every direction of the training frames (bandwidth
+``BANDWIDTH`` on the unit vectors' coordinates), and a
 candidate's cost is ``-WEIGHT x log p(bone | bone above)`` (the conditional:
 the joint density of the pair less the upper bone's own), floored at the
 density ``FLOOR`` so that one odd pose costs at most ``-WEIGHT log FLOOR``.
@@ -33,15 +32,21 @@ methods' choices; the ``seed`` method does not use it.
 Measured (benchmarks/reconstruct.py, the 4 shared BVH clips x yaw 0 / 60,
 mean root-relative MPJPE of the 8 cases, mm, without / with; side = the
 fraction of joint-frames on the wrong side of their parent): exact 2D exact
-lengths 28.2 / 27.6 (worst 84.7 / 74.8, side 0.070 / 0.058); 2 px exact
-lengths 43.4 / 41.1 (side 0.165 / 0.133); 5 px 62.8 / 61.3; height only 2 px
-58.7 / 57.8 (side 0.190 / 0.159), noise seed 1 59.9 / 58.5; no camera 59.0 /
-58.3; 20 % missing 63.5 / 62.4; camera 20 deg down, 2 px, exact lengths 39.7
-/ 37.9, height only 83.5 / 84.9 (worse).  benchmarks/track.py's 2D reference
-lifted with the height: cam01 100.2 / 93.4, cam02 129.0 / 138.4 (mixed).
-Kernel sums evaluated directly (no grid): 2 px exact lengths 40.2; bandwidth
-0.1 / 0.25: 41.0 / 41.3; weight 0.25 / 1 / 2: 41.9 / 46.7 / 45.4 (with the
-kernel sums).
+lengths 28.2 / 27.4 (worst 84.7 / 74.8, side 0.070 / 0.057); 2 px exact
+lengths 43.4 / 40.7 (side 0.165 / 0.129); 5 px 62.8 / 64.1 (worse); height
+only 2 px 58.7 / 57.8 (side 0.190 / 0.156), noise seed 1 59.9 / 58.1; no
+camera 59.0 / 58.3; 20 % missing 63.5 / 62.5; camera 20 deg down, 2 px, exact
+lengths 39.7 / 40.4, height only 83.5 / 85.7 (worse).  benchmarks/track.py's
+2D reference lifted with the height: cam01 100.2 / 108.4, cam02 129.0 / 131.1
+(worse) -- numbers that move by 15 mm with small changes of the tables: with
+a random 1 500 of the directions per kind (and a head table) cam01 gave 93.4.
+With a head table (see ``_SPEC``) 5 px gives 61.3 and 20 deg down 38.3, the
+synthetic heads being the same rigs' skull bases as the training's.  Kernel
+sums evaluated directly (no grid, 1 500 directions): 2 px exact lengths 40.2;
+bandwidth 0.1 / 0.25: 41.0 / 41.3; weight 0.25 / 1 / 2: 41.9 / 46.7 / 45.4.
+Weight 0.75 with the hips' directions added: height only 56.3, exact lengths
+2 px 40.2, but the 2D reference lifted 108.5 / 144.1 (with the 1 500-direction
+tables): the rigs' own habits start to show.
 """
 
 from __future__ import annotations
@@ -61,8 +66,6 @@ BANDWIDTH = 0.15
 WEIGHT = 0.5
 #: Density floor (relative to a kernel's peak): the most one bone can cost is -WEIGHT log FLOOR.
 FLOOR = 1e-6
-#: Directions kept per kind (a random subset, seed 0).
-SAMPLES_PER_KIND = 1500
 #: Grid spacing of the tables, degrees: one bone's direction / a pair's.
 GRID_DEG = 5.0
 PAIR_GRID_DEG = 15.0
@@ -70,8 +73,14 @@ PAIR_GRID_DEG = 15.0
 PRIOR_PATH = Path(__file__).resolve().parents[1] / "data" / "pose_prior" / "pose_prior.npz"
 
 #: joint -> (body frame, the joint whose bone is the one above, or None)
-_SPEC: dict[int, tuple[str, int | None]] = {J["abdomen"]: ("trunk", None), J["neck"]: ("trunk", None),
-                                            J["head"]: ("trunk", J["neck"])}
+#: (No head: where its centre sits depends on who marks it -- the CMU rigs' skull
+#: base, a detector's head centre 34 degrees further forward -- and a table
+#: learned from the rigs charged the Pose2Sim clip's true heads 4 per frame; the
+#: hand-written cone of :mod:`.limits` covers both.  Measured with / without the
+#: head's table: the 2D reference lifted, cam02 138.4 / 131.1 mm, cam01 93.4 /
+#: 93.4; benchmarks/reconstruct.py 2 px, height only 57.8 / 57.8, exact lengths
+#: 41.1 / 41.3.)
+_SPEC: dict[int, tuple[str, int | None]] = {J["abdomen"]: ("trunk", None), J["neck"]: ("trunk", None)}
 for _s in ("right", "left"):
     _SPEC[J[f"{_s}_elbow"]] = ("trunk", None)
     _SPEC[J[f"{_s}_wrist"]] = ("trunk", J[f"{_s}_elbow"])
@@ -80,7 +89,7 @@ for _s in ("right", "left"):
 
 
 def kind(joint: int) -> str:
-    """The table a joint's bone uses: its name without the side ("wrist", "head")."""
+    """The table a joint's bone uses: its name without the side ("wrist", "neck")."""
     return JOINT_NAMES[joint].replace("right_", "").replace("left_", "")
 
 
@@ -150,7 +159,7 @@ def _kernel_log_density(F: np.ndarray, S: np.ndarray) -> np.ndarray:
     return out
 
 
-def build(joints_world: list[np.ndarray], *, samples: int = SAMPLES_PER_KIND, seed: int = 0) -> dict[str, np.ndarray]:
+def build(joints_world: list[np.ndarray]) -> dict[str, np.ndarray]:
     """The prior's tables from motion capture.
 
     joints_world : list of (N, 16, 3) metres, any frame (directions are taken in
@@ -158,15 +167,13 @@ def build(joints_world: list[np.ndarray], *, samples: int = SAMPLES_PER_KIND, se
     (E, A) for one bone, (E, A, E, A) for a pair (upper bone first), float32.
     """
     X = np.concatenate([np.asarray(x, dtype=float) for x in joints_world])
-    rng = np.random.default_rng(seed)
     pooled: dict[str, list[np.ndarray]] = {}
     for j in _SPEC:
         F = features(j, X[:, j], X)
         pooled.setdefault(kind(j), []).append(F[np.isfinite(F).all(axis=-1)])
     out = {}
     for k, parts in pooled.items():
-        F = np.concatenate(parts)
-        S = F[rng.choice(len(F), min(samples, len(F)), replace=False)]
+        S = np.concatenate(parts)
         if S.shape[1] == 3:
             el, az = _grid_axes(GRID_DEG)
             cells = _unit_from_angles(*np.meshgrid(el, az, indexing="ij"))
@@ -239,9 +246,9 @@ def costs(joint: int, cand_cam: np.ndarray, joints_cam: np.ndarray) -> np.ndarra
     cand_cam : (N, C, 3) metres, camera frame (C candidates per frame);
     joints_cam : (N, 16, 3) metres, the joints placed so far.
     Returns (N, C): ``-WEIGHT log p`` of the joint's bone -- for the lower joint
-    of a pair (wrist, ankle, head) of the pair (upper bone as placed), the
-    upper bone's own where the lower one is unseen; 0 for the pair's upper
-    joint (elbow, knee, neck: the pair's cost is charged on its lower joint,
+    of a pair (wrist, ankle) of the pair (upper bone as placed), the upper
+    bone's own where the lower one is unseen; 0 for the pair's upper joint
+    (elbow, knee: the pair's cost is charged on its lower joint,
     and the choices add a group's joints up) and joints without a table.
     """
     zero = np.zeros(cand_cam.shape[:-1])
