@@ -33,8 +33,14 @@ def _method_parameters(method: str) -> dict:
     if method == "seed":
         return {}
     from .lift import global_choice as g
+    from .lift import limits as lim
+    from .lift import pose_prior as pp
     out = {"accel_scale_m_s2": g.ACCEL_SCALE_M_S2, "limit_scale_rad": g.LIMIT_SCALE_RAD,
-           "lengthen_scale": g.LENGTHEN_SCALE}
+           "lengthen_scale": g.LENGTHEN_SCALE, "tilt_w": g.TILT_W, "tilt_deg": g.TILT_DEG,
+           "ankle_speed_m_s": g.ANKLE_SPEED_M_S, "planted_m_s": g.PLANTED_M_S,
+           "forearm_w": lim.FOREARM_W, "head_forward_deg": lim.HEAD_FORWARD_DEG,
+           "head_free_deg": lim.HEAD_FREE_DEG, "pose_prior_weight": pp.WEIGHT,
+           "pose_prior_bandwidth": pp.BANDWIDTH, "pose_prior_tables": pp.PRIOR_PATH.name}
     if method == "sequence":
         from .refine import pipeline as p
         from .refine import proportions as q

@@ -108,6 +108,7 @@ def test_reconstruct_with_butterworth_records_it(tmp_path, capsys):
     assert code == 0
     d = load_motion(out).diagnostics
     assert d["butterworth"]["cutoff_hz"] == 6.0 and d["parameters"]["accel_m_s2"] > 0
+    assert d["parameters"]["pose_prior_weight"] == 0.5 and d["parameters"]["head_free_deg"] == 22.5
     code, err = _run(capsys, ["reconstruct", str(demo_dir() / "tracks.json"), "--height-m", "1.7",
                               "--butterworth-hz", "200", "-o", str(tmp_path / "n.json"), "--camera",
                               str(demo_dir() / "camera.json")])
