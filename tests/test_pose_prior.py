@@ -50,7 +50,7 @@ def test_elbows_and_knees_bend_the_anatomical_way():
     hyper = PP.costs(ankle, _standing(shank_back=-0.6)[:, None, ankle], X)[0, 0]
     assert hyper - bent > 1.0                     # a knee bends backward (shank behind), not forward
     # costs are bounded by the density floor
-    assert max(fwd, back, bent, hyper) <= -PP.WEIGHT * np.log(PP.FLOOR) * 2
+    assert max(fwd, back, bent, hyper) <= -PP.WEIGHT * np.log(PP.FLOOR) + 1e-9
 
 
 def test_left_and_right_share_one_mirrored_table():

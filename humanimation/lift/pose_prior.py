@@ -1,15 +1,18 @@
 """A pose prior learned from motion capture: how likely a bone's direction is
-in the body's frame, given its parent bone's.
+in the body's frame.
 
 For each limb and the spine and neck, the unit direction of the bone
 (parent joint -> joint) in a body frame of :mod:`.limits` -- the trunk frame
 for the arms, spine and neck, the pelvis frame for the legs -- and, for the
-second bone of a limb (forearm, shank), that of the bone above it too.  Left bones are mirrored onto the right (their ``right`` coordinate
-negated), so both sides share one table.  The density is a Gaussian kernel
-estimate over every direction of the training frames (bandwidth
-``BANDWIDTH`` on the unit vectors' coordinates), and a
-candidate's cost is ``-WEIGHT x log p(bone | bone above)`` (the conditional:
-the joint density of the pair less the upper bone's own), floored at the
+second bone of a limb (forearm, shank), that of the bone above it too: one
+density for the pair.  Left bones are mirrored onto the right (their
+``right`` coordinate negated), so both sides share one table.  The density
+is a Gaussian kernel estimate over every direction of the training frames
+(bandwidth ``BANDWIDTH`` on the unit vectors' coordinates).  A candidate's
+cost is ``-WEIGHT x log p``: of its bone alone (upper arm, thigh, spine,
+neck), or, charged on the lower joint, of the pair (upper arm + forearm,
+thigh + shank: the upper joint then costs nothing, and the choices, which
+add up a group's joints, see the pair's density once); floored at the
 density ``FLOOR`` so that one odd pose costs at most ``-WEIGHT log FLOOR``.
 
 The log density is tabulated on a grid of each direction's two angles about
