@@ -40,7 +40,7 @@ from ..camera import Camera
 from ..skeleton import JOINT_NAMES, KEY_JOINTS, NUM_JOINTS, PARENTS, Skeleton
 from . import pose_prior
 from .expand import candidates_for, posture_costs
-from .limits import body_frame, sagittal_angle
+from .limits import pelvis_frame, sagittal_angle, trunk_frame
 from .viterbi import viterbi2
 
 ACCEL_SCALE_M_S2 = 20.0
@@ -134,11 +134,11 @@ def gait_thighs(X: np.ndarray, fps: float, trunk_forward: np.ndarray) -> tuple[n
     info = {"applied": False}
     if len(X) < GAIT_MIN_FRAMES:
         return None, info
-    rh, lh, ab = X[:, _J["right_hip"]], X[:, _J["left_hip"]], X[:, _J["abdomen"]]
+    rh, lh = X[:, _J["right_hip"]], X[:, _J["left_hip"]]
     v = np.einsum("ni,ni->n", np.gradient(0.5 * (rh + lh), axis=0) * fps, trunk_forward)
     speed = float(np.nanmedian(v)) if np.isfinite(v).any() else float("nan")
     info["forward_speed_m_s"] = round(speed, 3) if np.isfinite(speed) else None
-    _, up, fwd = body_frame(rh, lh, 0.5 * (rh + lh), ab)
+    _, up, fwd = pelvis_frame(X)
     h = np.stack([_sagittal(X[:, _J[f"{s}_knee"]] - X[:, _J[f"{s}_hip"]], up, fwd) for s in ("right", "left")], 1)
     ok = np.isfinite(h).all(axis=1)
     if ok.sum() < GAIT_MIN_FRAMES:
@@ -227,7 +227,7 @@ def _motion_state(cand, parent_cam, trunk_axes):
     cand : (N, C, G, 3) metres, camera frame: a group's candidates;
     parent_cam : (N, 3) metres: the group's parent joint;
     trunk_axes : (N, 3, 3): columns right, up, forward of the trunk frame
-    (:func:`.limits.body_frame`), camera frame.
+    (:func:`.limits.trunk_frame`), camera frame.
     Returns (N, C, 6 G): the camera-frame positions and the positions
     relative to the parent in the trunk frame,
     weighted so that squared distances split the cost CAMERA_PATH_SHARE :
@@ -376,7 +376,7 @@ def lift_global(uv: np.ndarray, camera: Camera, skeleton: Skeleton, *, fps: floa
     # (a parent's choice changes its children's candidates), group level by level.
     overrides = overrides or {}
     decisions = {}
-    trunk_axes = np.stack(body_frame(X[:, key[0]], X[:, key[1]], X[:, key[2]]), axis=-1)
+    trunk_axes = np.stack(trunk_frame(X), axis=-1)
     gait_info = {"applied": False}
     for li, level in enumerate(GROUP_LEVELS):
         per_group = [_group_candidates(g, rays, X, L) for g in level]

@@ -83,6 +83,20 @@ def body_frame(right_pt, left_pt, low_pt, high_pt=None):
     return right, up, forward
 
 
+def trunk_frame(joints_cam: np.ndarray):
+    """The trunk frame of the module docstring: :func:`body_frame` of the key
+    triangle (shoulders, chest) of joints (..., 16, 3)."""
+    X = joints_cam
+    return body_frame(X[..., J["right_shoulder"], :], X[..., J["left_shoulder"], :], X[..., J["chest"], :])
+
+
+def pelvis_frame(joints_cam: np.ndarray):
+    """The pelvis frame of the module docstring: right = left hip -> right hip,
+    up = hip midpoint -> abdomen, of joints (..., 16, 3)."""
+    rh, lh = joints_cam[..., J["right_hip"], :], joints_cam[..., J["left_hip"], :]
+    return body_frame(rh, lh, 0.5 * (rh + lh), joints_cam[..., J["abdomen"], :])
+
+
 def sagittal_angle(d, up, forward):
     """Radians of unit direction(s) ``d`` (..., 3) from straight down (-``up``) toward ``forward``."""
     return np.arctan2(_dot(d, forward), -_dot(d, up))
@@ -108,8 +122,7 @@ def violation(joint: int, cand_cam: np.ndarray, joints_cam: np.ndarray) -> np.nd
     array, shape (...), radians, >= 0 (NaN where the frame is undefined).
     """
     X = joints_cam
-    rs, ls, ch = X[..., J["right_shoulder"], :], X[..., J["left_shoulder"], :], X[..., J["chest"], :]
-    right, up, fwd = body_frame(rs, ls, ch)
+    right, up, fwd = trunk_frame(X)
     zero = np.zeros(cand_cam.shape[:-1])
 
     def d_from(parent):
@@ -146,8 +159,8 @@ def violation(joint: int, cand_cam: np.ndarray, joints_cam: np.ndarray) -> np.nd
         hyper = np.arcsin(np.clip(-_dot(np.cross(a, b), right), -1, 1))
         return np.maximum(flex - 160 * _DEG, 0) + np.maximum(hyper - ELBOW_HYPEREXTENSION_DEG * _DEG, 0)
     # legs: pelvis frame
-    rh, lh, ab = X[..., J["right_hip"], :], X[..., J["left_hip"], :], X[..., J["abdomen"], :]
-    p_right, p_up, p_fwd = body_frame(rh, lh, 0.5 * (rh + lh), ab)
+    rh, lh = X[..., J["right_hip"], :], X[..., J["left_hip"], :]
+    p_right, p_up, p_fwd = pelvis_frame(X)
     if joint in (J["right_knee"], J["left_knee"]):
         side = 1.0 if joint == J["right_knee"] else -1.0
         hip = rh if side > 0 else lh
@@ -270,7 +283,7 @@ def posture_cost(joint: int, cand_cam: np.ndarray, joints_cam: np.ndarray) -> np
     if not forearm and joint not in _PRIOR_BY_INDEX:
         return np.zeros(cand_cam.shape[:-1])
     X = joints_cam
-    right, up, fwd = body_frame(X[..., J["right_shoulder"], :], X[..., J["left_shoulder"], :], X[..., J["chest"], :])
+    right, up, fwd = trunk_frame(X)
     if forearm:
         f = _dot(_unit(cand_cam - X[..., _FOREARM_PRIOR[joint], :]), fwd)
         return FOREARM_W * np.square(np.maximum(0.0, -f - FOREARM_MARGIN) / FOREARM_SCALE)

@@ -61,7 +61,7 @@ import numpy as np
 
 from ..skeleton import JOINT_INDEX as J
 from ..skeleton import JOINT_NAMES, PARENTS
-from .limits import body_frame
+from .limits import pelvis_frame, trunk_frame
 
 #: Kernel bandwidth, in the units of the unit vectors' coordinates.
 BANDWIDTH = 0.15
@@ -96,13 +96,6 @@ def kind(joint: int) -> str:
     return JOINT_NAMES[joint].replace("right_", "").replace("left_", "")
 
 
-def _frame(which: str, X: np.ndarray):
-    if which == "trunk":
-        return body_frame(X[..., J["right_shoulder"], :], X[..., J["left_shoulder"], :], X[..., J["chest"], :])
-    rh, lh = X[..., J["right_hip"], :], X[..., J["left_hip"], :]
-    return body_frame(rh, lh, 0.5 * (rh + lh), X[..., J["abdomen"], :])
-
-
 def _coords(d: np.ndarray, frame, mirror: bool) -> np.ndarray:
     d = d / np.linalg.norm(d, axis=-1, keepdims=True)
     c = np.stack([np.einsum("...i,...i->...", d, axis) for axis in frame], axis=-1)
@@ -121,7 +114,7 @@ def features(joint: int, cand_cam: np.ndarray, joints_cam: np.ndarray) -> np.nda
     bone's first when the joint has one.  NaN where undefined.
     """
     which, upper = _SPEC[joint]
-    frame = _frame(which, joints_cam)
+    frame = trunk_frame(joints_cam) if which == "trunk" else pelvis_frame(joints_cam)
     mirror = JOINT_NAMES[joint].startswith("left_")
     c = _coords(cand_cam - joints_cam[..., PARENTS[joint], :], frame, mirror)
     if upper is None:
