@@ -20,6 +20,7 @@ from humanimation.track import STATUS, PassSettings, TrackOptions, longest_runs,
 from humanimation.track.passes import LOST_CODES
 from humanimation.track.constraints import SkeletonLimits, bone_lengths, check_step
 from humanimation.track.reference import joints_from_body25b, joints_from_named
+from humanimation.track.regions import RegionSettings
 from humanimation.track.tracker import from_work, to_work
 
 W = H = 200
@@ -70,7 +71,13 @@ def make_scene(n=N, *, rng=0, occlude=None, retexture=None, scale=1):
     return frames, (uv + 0.5) * scale - 0.5
 
 
+#: The patch scene's 16 points move independently: not a body, so its tests track each
+#: joint alone (no torso or limb followed as a region; tests/test_regions.py tests those).
+ALONE = RegionSettings(enabled=False)
+
+
 def run_track(frames, ann, **kw):
+    kw.setdefault("options", TrackOptions(passes=PassSettings(regions=ALONE)))
     h, w = frames[0].shape[:2]
     return track(frames, ann, n_frames=len(frames), image_size=(w, h), fps=30, progress=False, **kw)
 
@@ -96,7 +103,7 @@ def test_follows_moving_patches_within_a_pixel():
 
 def test_half_resolution_flow_reports_full_resolution_pixels():
     frames, uv = make_scene(24, scale=2)
-    r = run_track(frames, annotations_from_points(uv[0], (2 * W, 2 * H)), options=TrackOptions(flow_scale=0.5))
+    r = run_track(frames, annotations_from_points(uv[0], (2 * W, 2 * H)), options=TrackOptions(flow_scale=0.5, passes=PassSettings(regions=ALONE)))
     assert r.flow_scale == 0.5
     assert np.nanmax(errors(r, uv)) < 1.5
 
@@ -111,7 +118,7 @@ def test_work_scale_round_trip_and_pixel_centres():
 def test_occluded_patch_is_predicted_briefly_then_missing_then_recovered():
     j = 5
     frames, uv = make_scene(occlude=(j, 10, 20))
-    opts = TrackOptions(passes=PassSettings(predict_frames=4))
+    opts = TrackOptions(passes=PassSettings(predict_frames=4, regions=ALONE))
     r = run_track(frames, annotations_from_points(uv[0], (W, H)), options=opts)
     e = errors(r, uv)
     assert r.status[10, j] == STATUS["lost_appearance"]
@@ -133,7 +140,7 @@ def test_prediction_off_marks_an_occluded_patch_missing():
     j = 5
     frames, uv = make_scene(occlude=(j, 10, 20))
     r = run_track(frames, annotations_from_points(uv[0], (W, H)),
-                  options=TrackOptions(passes=PassSettings(predict_frames=0)))
+                  options=TrackOptions(passes=PassSettings(predict_frames=0, regions=ALONE)))
     assert np.all(np.isnan(r.tracks.uv[10:20, j])) and np.all(r.tracks.confidence[10:20, j] == 0)
     assert r.longest_loss()[j] == 10
 
@@ -338,7 +345,8 @@ def scene_files(tmp_path_factory):
 def test_track_command_writes_tracks_with_confidence_and_status(scene_files, tmp_path, capsys):
     video, ann, uv = scene_files
     out = tmp_path / "tracks.json"
-    assert main(["track", str(video), "--annotations", str(ann), "-o", str(out), "--quiet"]) == 0
+    # The scene is 16 independent patches, not a body: each is tracked alone.
+    assert main(["track", str(video), "--annotations", str(ann), "-o", str(out), "--quiet", "--joints-alone"]) == 0
     tracks = load_tracks(out)
     assert tracks.n_frames == 24 and tracks.fps == pytest.approx(30)
     assert np.nanmax(np.linalg.norm(tracks.uv - uv, axis=-1)) < 1.5     # through H.264
@@ -508,7 +516,7 @@ def test_planted_foot_in_the_background_model_is_not_flagged():
 
 def test_background_check_leaves_a_tracked_body_alone_on_a_whole_clip():
     frames, uv = _sliding_body()
-    r = run_track(frames, annotations_from_points(uv[0], (320, 240)))
+    r = run_track(frames, annotations_from_points(uv[0], (320, 240)), options=TrackOptions())   # a body: parts on
     r_off = run_track(frames, annotations_from_points(uv[0], (320, 240)),
                       options=TrackOptions(passes=PassSettings(background=replace(PassSettings().background,
                                                                                   enabled=False))))

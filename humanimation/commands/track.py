@@ -28,16 +28,23 @@ def register(sub):
     p.add_argument("--flow-scale", type=float,
                    help="working scale for optical flow, e.g. 0.5 (default: automatic, half resolution "
                         "above 1100 px)")
+    p.add_argument("--joints-alone", action="store_true",
+                   help="track each point by itself, not with the torso and limb it belongs to "
+                        "(for points that are not a body's joints; docs/tracking.md)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.add_argument("--force", action="store_true", help="overwrite an existing tracks file")
     p.set_defaults(func=run)
 
 
 def track_to_file(video, annotations_path, output, *, fps=None, frames=None, flow_scale=None,
-                  progress=True, force=True):
-    """Open, track and save; returns the :class:`~humanimation.track.TrackResult`."""
+                  progress=True, force=True, joints_alone=False):
+    """Open, track and save; returns the :class:`~humanimation.track.TrackResult`.
+
+    ``joints_alone``: no body parts followed as regions (:mod:`humanimation.track.regions`).
+    """
     from ..io.annotations import load_annotations
-    from ..track import TrackOptions, save_track_result, track_source
+    from ..track import PassSettings, TrackOptions, save_track_result, track_source
+    from ..track.regions import RegionSettings
     from ..video import open_video
 
     if frames is not None and frames < 1:
@@ -46,8 +53,9 @@ def track_to_file(video, annotations_path, output, *, fps=None, frames=None, flo
         raise InputError(f"--flow-scale must be in (0, 1], got {flow_scale}")
     ann = load_annotations(annotations_path)
     with open_video(video, fps=fps) as source:
-        result = track_source(source, ann, options=TrackOptions(flow_scale=flow_scale), progress=progress,
-                              max_frames=frames)
+        options = TrackOptions(flow_scale=flow_scale,
+                               passes=PassSettings(regions=RegionSettings(enabled=not joints_alone)))
+        result = track_source(source, ann, options=options, progress=progress, max_frames=frames)
     save_track_result(output, result, force=force)
     return result
 
@@ -57,7 +65,7 @@ def run(args) -> int:
     if Path(args.output).exists() and not args.force:
         raise InputError(f"{args.output} already exists (use --force to overwrite)")
     result = track_to_file(args.video, args.annotations, args.output, fps=args.fps, frames=args.frames,
-                           flow_scale=args.flow_scale, progress=not args.quiet)
+                           flow_scale=args.flow_scale, progress=not args.quiet, joints_alone=args.joints_alone)
     lost = result.longest_loss()
     seen = result.tracks.visible().mean()
     print(f"wrote {args.output}: {result.tracks.n_frames} frames, {100 * seen:.1f}% of points seen, "

@@ -19,6 +19,8 @@ from .appearance import TemplateBank, search
 from .background import BackgroundSettings, background_scores, on_background
 from .constraints import SkeletonLimits, body_size_px, bone_lengths, check_step
 from .flow import FlowSettings, lk_forward_backward
+from . import regions
+from .regions import RegionSettings
 
 #: Status codes of a joint in a frame, stored in the tracks file by name.
 STATUS_NAMES: tuple[str, ...] = (
@@ -75,6 +77,8 @@ class PassSettings:
         length from its parent
     background : when a tracked point counts as lying on the static
         background (used when the pass has a background model)
+    regions : how the torso and the limb bones are followed as regions
+        (:mod:`.regions`)
     """
 
     flow: FlowSettings = field(default_factory=FlowSettings)
@@ -91,6 +95,7 @@ class PassSettings:
     predict_conf: float = 0.2
     reach: float = 1.2
     background: BackgroundSettings = field(default_factory=BackgroundSettings)
+    regions: RegionSettings = field(default_factory=RegionSettings)
 
 
 class TrackingPass:
@@ -114,6 +119,8 @@ class TrackingPass:
         self.img = None
         self.lost_frames = np.zeros(NUM_JOINTS, int)
         self.predicted = np.zeros(NUM_JOINTS, bool)
+        #: the model, used by the parts' foreground test; ``background``: by the background check
+        self.background_model = background
         self.background = background if settings.background.enabled else None
         self.bg_score = np.full(NUM_JOINTS, np.nan)
         self.key_score = np.full(NUM_JOINTS, np.nan)
@@ -186,6 +193,7 @@ class TrackingPass:
         self.bg_score[:] = np.nan
         self.key_score[:] = np.nan
         uv_prev = self.uv.copy()
+        img_prev = self.img
         was_alive = self.alive.copy()
 
         # 1. Lucas-Kanade, forward and back, for seen joints and for lost ones
@@ -265,4 +273,49 @@ class TrackingPass:
         self.predicted = predicted
         self.alive = alive
         self.img = img
+
+        # 6. The parts the joints belong to: torso and limb bones followed as regions.
+        if s.regions.enabled:
+            self._follow_parts(img_prev, img, uv_prev, was_alive)
         return self.output(), conf, status
+
+    def _move_with_part(self, j: int, predicted_uv: np.ndarray, snap_px: float) -> None:
+        """Joint ``j`` where its part's motion puts it: a seen joint only if it
+        strayed farther than ``snap_px``; a lost one that is still placed always."""
+        if self.hidden[j] or not np.all(np.isfinite(self.uv[j])):
+            return
+        if not self.alive[j] or np.hypot(*(self.uv[j] - predicted_uv)) > snap_px:
+            self.uv[j] = predicted_uv
+
+    def _follow_parts(self, img_prev: np.ndarray, img: np.ndarray, uv_prev: np.ndarray, was_seen: np.ndarray) -> None:
+        """Move the joints with the torso and limb bones (:mod:`.regions`), parents first.
+
+        ``uv_prev`` (16, 2) working px: the joints in the previous frame, seen or predicted;
+        ``was_seen`` (16,) bool: which were seen.  The torso is only built from seen
+        corners, a limb band only from a seen upper joint (its lower joint may be a
+        prediction, which the band then carries along)."""
+        r = self.s.regions
+        polygons = [regions.torso_polygon(uv_prev, r.torso_shrink)]
+        for upper, lower in regions.LIMB_BONES:
+            ends = r.limbs and np.all(np.isfinite(uv_prev[[upper, lower]]))
+            stop = 1.0 if was_seen[lower] else r.lost_limb_stop
+            polygons.append(regions.limb_band(uv_prev[upper], uv_prev[lower], r, stop) if ends else None)
+        torso, *limbs = regions.part_motions(img_prev, img, polygons, r, self.s.flow, self.background_model)
+        members = [j for j in regions.TORSO_MEMBERS if np.all(np.isfinite(uv_prev[j]))]
+        if torso is not None and self._coherent(torso, uv_prev, members):
+            for j in members:
+                self._move_with_part(j, regions.apply(torso, uv_prev[j]), r.torso_snap_px)
+        for (upper, lower), A in zip(regions.LIMB_BONES, limbs):
+            if A is not None and self._coherent(A, uv_prev, [upper]):
+                self._move_with_part(lower, regions.apply(A, uv_prev[lower]), r.limb_snap_px)
+
+    def _coherent(self, A: np.ndarray, uv_prev: np.ndarray, members: list) -> bool:
+        """Whether the seen ``members`` moved with the part's motion ``A``: their
+        median distance from where it puts them is within ``coherence_px`` (no
+        seen member: True).  Points that are not a body (independent patches)
+        fail this, and their part is not used."""
+        seen = [j for j in members if self.alive[j] and np.all(np.isfinite(self.uv[j]))]
+        if not seen:
+            return True
+        d = np.hypot(*(self.uv[seen] - regions.apply(A, uv_prev[seen])).T)
+        return bool(np.median(d) <= self.s.regions.coherence_px)
