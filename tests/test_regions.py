@@ -71,3 +71,53 @@ def test_fit_refuses_too_few_consistent_corners():
     assert fit_similarity(p0, p1, fb, s) is None
     p1_random = rng.uniform(0, 100, (10, 2))   # no common motion: RANSAC keeps few
     assert fit_similarity(p0, p1_random, np.zeros(10), s) is None
+
+
+def _torso_scene(n=6, shift=(2.0, 1.0)):
+    """A textured image sliding by ``shift`` px a frame, and 16 joints on it (a frontal pose)."""
+    img0 = textured(240, 320, seed=3)
+    uv0 = np.full((16, 2), np.nan)
+    pose = {"head": (160, 30), "neck": (160, 60), "chest": (160, 90), "abdomen": (160, 150),
+            "right_shoulder": (120, 65), "left_shoulder": (200, 65), "right_hip": (135, 165), "left_hip": (185, 165),
+            "right_elbow": (100, 110), "left_elbow": (220, 110), "right_wrist": (95, 150), "left_wrist": (225, 150),
+            "right_knee": (135, 200), "left_knee": (185, 200), "right_ankle": (135, 230), "left_ankle": (185, 230)}
+    for name, p in pose.items():
+        uv0[JOINT_INDEX[name]] = p
+    frames = [cv2.warpAffine(img0, np.float32([[1, 0, k * shift[0]], [0, 1, k * shift[1]]]), (320, 240))
+              for k in range(n)]
+    return frames, uv0, np.array(shift)
+
+
+def test_a_torso_joint_sliding_off_its_part_is_held_to_the_torso():
+    from humanimation.track.passes import PassSettings, TrackingPass
+    frames, uv0, shift = _torso_scene()
+    rs = JOINT_INDEX["right_shoulder"]
+    # Around the shoulder, frame 1 shows its frame-0 look moved 4 px farther than the torso
+    # (the arm's edge or the skin sliding): the shoulder's own window follows that.
+    u, v = (uv0[rs] + shift).astype(int)
+    slid = cv2.warpAffine(frames[0], np.float32([[1, 0, shift[0] + 4], [0, 1, shift[1]]]), (320, 240))
+    f1 = frames[1].copy()
+    f1[v - 12:v + 13, u - 12:u + 13] = slid[v - 12:v + 13, u - 12:u + 13]
+    errors = {}
+    for enabled in (True, False):
+        tp = TrackingPass(PassSettings(regions=RegionSettings(enabled=enabled)))
+        tp.start(frames[0], uv0)
+        tp.step(f1)
+        errors[enabled] = np.linalg.norm(tp.uv[rs] - (uv0[rs] + shift))
+    assert errors[False] > 2.5          # alone, it went with the sliding patch
+    assert errors[True] < 0.5           # with the torso, it stays where the torso put it
+
+
+def test_parts_are_not_used_when_the_joints_do_not_move_with_them():
+    from humanimation.track.passes import PassSettings, TrackingPass
+    frames, uv0, shift = _torso_scene()
+    tp = TrackingPass(PassSettings())
+    tp.start(frames[0], uv0)
+    members = [JOINT_INDEX[n] for n in ("neck", "chest", "abdomen", "right_shoulder", "left_shoulder",
+                                        "right_hip", "left_hip")]
+    # All torso joints moved 5 px the other way: they do not move with the torso, which is then not used.
+    tp.uv[members] -= (5.0, 0.0)
+    prev = tp.uv.copy()
+    tp.alive[:] = True
+    assert not tp._coherent(np.float32([[1, 0, 2.0], [0, 1, 1.0]]), prev + (5.0, 0.0), members)
+    assert tp._coherent(np.float32([[1, 0, 2.0], [0, 1, 1.0]]), prev - shift, members)

@@ -291,9 +291,8 @@ class TrackingPass:
         """Move the joints with the torso and limb bones (:mod:`.regions`), parents first.
 
         ``uv_prev`` (16, 2) working px: the joints in the previous frame, seen or predicted;
-        ``was_seen`` (16,) bool: which were seen.  The torso is only built from seen
-        corners, a limb band only from a seen upper joint (its lower joint may be a
-        prediction, which the band then carries along)."""
+        ``was_seen`` (16,) bool: which were seen (a limb band whose lower joint was only
+        predicted stops short of it: ``RegionSettings.lost_limb_stop``)."""
         r = self.s.regions
         polygons = [regions.torso_polygon(uv_prev, r.torso_shrink)]
         for upper, lower in regions.LIMB_BONES:
