@@ -14,8 +14,9 @@ backward, fitted by RANSAC; its joints are moved with it:
   so that it holds skin and clothes, not the arms or the background beside
   them; it carries neck, chest, abdomen, shoulders and hips
   (:data:`TORSO_MEMBERS`);
-* **limb bones** (upper arm, forearm, thigh, shank; :data:`LIMB_BONES`),
-  parents first: a band ``limb_width`` x the bone's image length wide,
+* **limb bones** (upper arm, forearm, thigh, shank; :data:`LIMB_BONES`;
+  an option, off by default: on a body sliding with a planted foot a band
+  held a lost knee back, docs/tracking.md), parents first: a band ``limb_width`` x the bone's image length wide,
   from ``limb_start`` of the way along the bone to its end; it carries the
   bone's lower joint (elbow, wrist, knee, ankle), which is rigid with it.
 
@@ -134,11 +135,12 @@ def limb_band(upper: np.ndarray, lower: np.ndarray, s: RegionSettings, stop: flo
 
 
 def part_corners(img_prev: np.ndarray, polygon: np.ndarray, s: RegionSettings,
-                 foreground: np.ndarray | None = None) -> np.ndarray | None:
+                 background: np.ndarray | None = None) -> np.ndarray | None:
     """Shi-Tomasi corners inside a part, shape (M, 2) working px, or None when fewer than ``min_features``.
 
     ``img_prev`` is the grey (H, W) uint8 working image; ``polygon`` (K, 2), convex, working px;
-    ``foreground`` (H, W) bool: where corners may lie (None: anywhere).
+    ``background`` (H, W) uint8, the static background model: corners that look like it are
+    left out (``foreground_min_diff``); None: corners anywhere in the part.
     """
     h, w = img_prev.shape[:2]
     lo = np.clip(np.floor(polygon.min(axis=0)).astype(int) - 1, 0, [w - 1, h - 1])
@@ -147,9 +149,10 @@ def part_corners(img_prev: np.ndarray, polygon: np.ndarray, s: RegionSettings,
         return None
     mask = np.zeros((hi[1] - lo[1], hi[0] - lo[0]), np.uint8)
     cv2.fillConvexPoly(mask, np.round(polygon - lo).astype(np.int32), 255)
-    if foreground is not None:
-        mask[~foreground[lo[1]:hi[1], lo[0]:hi[0]]] = 0
     roi = np.ascontiguousarray(img_prev[lo[1]:hi[1], lo[0]:hi[0]])
+    if background is not None and s.foreground_min_diff > 0:
+        still = np.abs(roi.astype(np.int16) - background[lo[1]:hi[1], lo[0]:hi[0]]) < s.foreground_min_diff
+        mask[still] = 0
     corners = cv2.goodFeaturesToTrack(roi, s.max_features, s.quality, s.min_distance_px, mask=mask)
     if corners is None or len(corners) < s.min_features:
         return None
@@ -189,10 +192,7 @@ def part_motions(img_prev: np.ndarray, img_next: np.ndarray, polygons: list, s: 
     Returns one (2, 3) similarity or None per polygon (:func:`fit_similarity`).
     All parts' corners are tracked in one forward-backward call (one pair of pyramids).
     """
-    foreground = None
-    if background is not None and s.foreground_min_diff > 0:
-        foreground = np.abs(img_prev.astype(np.int16) - background.astype(np.int16)) >= s.foreground_min_diff
-    corners = [None if poly is None else part_corners(img_prev, poly, s, foreground) for poly in polygons]
+    corners = [None if poly is None else part_corners(img_prev, poly, s, background) for poly in polygons]
     found = [c for c in corners if c is not None]
     if not found:
         return [None] * len(polygons)
