@@ -115,3 +115,30 @@ def test_height_only_reconstruction_finds_the_rigs_proportions(walk):
     # and given the true lengths nothing is re-estimated
     m2 = reconstruct(case.tracks, camera=case.camera, skeleton=case.skeleton)
     assert m2.diagnostics["proportions_from_tracks"] is None
+
+
+def test_choices_take_estimated_limbs_short_and_given_lengths_as_given(walk, monkeypatch):
+    import humanimation.refine.pipeline as pipeline
+    from humanimation.refine.pipeline import CHOICE_LIMB_FACTOR, LIMB_BONE_KEYS, choice_skeleton
+    assert CHOICE_LIMB_FACTOR == pytest.approx(0.97)
+    assert sorted(k.split("-")[1] for k in LIMB_BONE_KEYS) == sorted(
+        f"{s}_{j}" for s in ("left", "right") for j in ("elbow", "wrist", "knee", "ankle"))
+    table = Skeleton.from_height(1.8)
+    short = choice_skeleton(table).bone_lengths_m
+    for k in BONE_KEYS:
+        factor = CHOICE_LIMB_FACTOR if k in LIMB_BONE_KEYS else 1.0   # trunk and key triangle untouched
+        assert short[k] == pytest.approx(factor * table.bone_lengths_m[k], rel=1e-12)
+
+    seen = []
+    real_lift = pipeline.lift_global
+    monkeypatch.setattr(pipeline, "lift_global", lambda uv, cam, sk, **kw: (seen.append(sk), real_lift(uv, cam, sk, **kw))[1])
+    case = synthesize(walk.joints_world[:40], walk.fps, yaw_deg=30.0)
+    reconstruct(case.tracks, camera=case.camera, skeleton=case.skeleton)
+    assert seen[-1].bone_lengths_m == case.skeleton.bone_lengths_m           # given lengths: as given
+    m = reconstruct(case.tracks, camera=case.camera, height_m=walk.standing_height_m)
+    estimated = m.diagnostics["proportions_from_tracks"]["ratio_to_table"]
+    got = seen[-1].bone_lengths_m
+    table = Skeleton.from_height(walk.standing_height_m).bone_lengths_m
+    for k in ("right_hip-right_knee", "chest-abdomen"):
+        factor = CHOICE_LIMB_FACTOR if k in LIMB_BONE_KEYS else 1.0
+        assert got[k] == pytest.approx(factor * estimated[k] * table[k], rel=2e-3)

@@ -7,7 +7,7 @@ import numpy as np
 from ..camera import Camera
 from ..checks import require_key_triangle_seen
 from ..lift.global_choice import lift_global
-from ..skeleton import JOINT_NAMES, Skeleton
+from ..skeleton import BONE_KEYS, JOINT_NAMES, Skeleton
 from .butterworth import butterworth_lowpass
 from .proportions import key_triangle_depth_m, lengths_from_projections
 from .sequence import HEIGHT_CHAIN, KNOWN_LENGTH_SIGMA, LENGTH_PRIOR_SIGMA, refine_sequence
@@ -50,6 +50,28 @@ def interpolate_gaps(a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 #: lengths, 2 px).  A fit that trusts the white-noise sigma follows the noise into
 #: depth (more iterations made it worse: 46.6 after 4, 51.4 after 16).
 SIGMA_FACTOR = 3.0
+
+
+#: When the bone lengths are estimated (only a height given), the near/far
+#: choices use the limb bones (upper arm, forearm, thigh, shank) this much
+#: shorter than estimated; the fit then starts from the estimate itself.  A limb
+#: taken too long has two candidates apart in every frame, so the choices cannot
+#: cross from near to far where the real limb turns through the image plane (its
+#: candidates never meet); one taken too short meets its ray's closest point for
+#: a few frames there (lengthened) and can cross.  An estimate is off by several
+#: per cent either way, so the choices take it on the short side.  Measured
+#: (benchmarks/reconstruct.py --height-only, mean root-relative MPJPE of the 8
+#: cases, with CHAIN_SLACK; docs/methods.md): see the session 7 table there.  With exact
+#: lengths it is not applied: shortening them by 3 % cost 40.7 -> 43.0 mm (2 px).
+CHOICE_LIMB_FACTOR = 0.97
+#: The limb bones :data:`CHOICE_LIMB_FACTOR` applies to.
+LIMB_BONE_KEYS = tuple(k for k in BONE_KEYS if k.split("-")[1].split("_")[-1] in ("elbow", "wrist", "knee", "ankle"))
+
+
+def choice_skeleton(estimated: Skeleton) -> Skeleton:
+    """The skeleton the choices use when the lengths are estimated: limbs x :data:`CHOICE_LIMB_FACTOR`."""
+    return Skeleton({k: v * (CHOICE_LIMB_FACTOR if k in LIMB_BONE_KEYS else 1.0)
+                     for k, v in estimated.bone_lengths_m.items()})
 
 
 def estimate_noise_px(uv: np.ndarray) -> float:
@@ -100,7 +122,8 @@ def lift_sequence(uv: np.ndarray, camera: Camera, skeleton_prior: Skeleton, *, f
         depth_m = key_triangle_depth_m(uv_choose, camera, skeleton_prior)
         skeleton_prior, proportions = lengths_from_projections(uv_choose, depth_m, camera, skeleton_prior,
                                                                HEIGHT_CHAIN)
-    X0, gdiag = lift_global(uv_choose, camera, skeleton_prior, fps=fps, overrides=overrides)
+    choose_with = skeleton_prior if lengths_known else choice_skeleton(skeleton_prior)
+    X0, gdiag = lift_global(uv_choose, camera, choose_with, fps=fps, overrides=overrides)
     X0, _ = interpolate_gaps(X0)
     if progress is not None:
         progress("choices", 1, 1)
