@@ -61,8 +61,11 @@ SIGMA_FACTOR = 3.0
 #: a few frames there (lengthened) and can cross.  An estimate is off by several
 #: per cent either way, so the choices take it on the short side.  Measured
 #: (benchmarks/reconstruct.py --height-only, mean root-relative MPJPE of the 8
-#: cases, with CHAIN_SLACK; docs/methods.md): see the session 7 table there.  With exact
-#: lengths it is not applied: shortening them by 3 % cost 40.7 -> 43.0 mm (2 px).
+#: cases, factor 1 / 0.97 / 0.95): 2 px 57.8 / 50.7 / 51.5 mm, exact 2D 54.9 /
+#: 46.9, 5 px 78.0 / 73.7, 20 % missing 62.5 / 55.3, but 20 deg down 85.7 / 94.2 /
+#: 97.7; the Pose2Sim 2D reference lifted, cam01 108 / 79 / 93, cam02 131 / 128 /
+#: 132 (docs/methods.md, session 7).  With exact lengths it is not applied:
+#: shortening them by 3 % cost 40.7 -> 43.0 mm (2 px).
 CHOICE_LIMB_FACTOR = 0.97
 #: The limb bones :data:`CHOICE_LIMB_FACTOR` applies to.
 LIMB_BONE_KEYS = tuple(k for k in BONE_KEYS if k.split("-")[1].split("_")[-1] in ("elbow", "wrist", "knee", "ankle"))
