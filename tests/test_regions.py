@@ -6,8 +6,8 @@ import pytest
 
 from humanimation.skeleton import JOINT_INDEX
 from humanimation.track.flow import FlowSettings
-from humanimation.track.regions import (RegionSettings, apply, fit_similarity, limb_band, part_motions,
-                                        torso_polygon)
+from humanimation.track.regions import (LIMB_BONES, RegionSettings, apply, band_patch, fit_similarity, limb_band,
+                                        part_motions, torso_polygon)
 
 
 def textured(h=240, w=320, seed=0):
@@ -121,3 +121,44 @@ def test_parts_are_not_used_when_the_joints_do_not_move_with_them():
     tp.alive[:] = True
     assert not tp._coherent(np.float32([[1, 0, 2.0], [0, 1, 1.0]]), prev + (5.0, 0.0), members)
     assert tp._coherent(np.float32([[1, 0, 2.0], [0, 1, 1.0]]), prev - shift, members)
+
+
+def test_band_patch_is_the_band_resampled_along_the_bone():
+    img = np.tile(np.arange(320, dtype=np.uint8)[None, :], (240, 1))     # grey level = column
+    band = limb_band(np.array([100.0, 120.0]), np.array([164.0, 120.0]), RegionSettings(limb_width=0.25, limb_start=0.0))
+    patch = band_patch(img, band)
+    assert patch.shape == (12, 32)
+    # along the patch, the column advances 64 px over 32 samples: 2 grey levels per sample
+    assert np.allclose(np.diff(patch[6]), 2.0, atol=1e-3) and patch[6, 0] == pytest.approx(100.0, abs=1.0)
+
+
+def test_a_lost_joint_is_carried_by_its_band_only_while_the_band_looks_the_same():
+    from humanimation.track.passes import PassSettings, TrackingPass
+    frames, uv0, shift = _torso_scene()
+    tp = TrackingPass(PassSettings())
+    tp.start(frames[0], uv0)
+    tp.step(frames[1])
+    b = [k for k, (u, l) in enumerate(LIMB_BONES) if l == JOINT_INDEX["right_wrist"]][0]
+    assert b in tp.band_patches                     # stored while the wrist was seen
+    band = limb_band(uv0[JOINT_INDEX["right_elbow"]] + shift, uv0[JOINT_INDEX["right_wrist"]] + shift, RegionSettings())
+    assert tp._band_unchanged(b, frames[1], band)
+    covered = frames[1].copy()
+    lo, hi = band.min(axis=0).astype(int), band.max(axis=0).astype(int)
+    covered[lo[1]:hi[1], lo[0]:hi[0]] = textured(240, 320, seed=9)[lo[1]:hi[1], lo[0]:hi[0]]   # another limb in front
+    assert not tp._band_unchanged(b, covered, band)
+    flat = np.full_like(frames[1], 128)
+    assert not tp._band_unchanged(b, flat, band)
+
+
+def test_a_body_sliding_past_a_planted_leg_keeps_its_joints():
+    """A thigh sweeping over the other knee (tests/test_track.py's sliding body): the occluded
+    knee's band sees the occluder; it must not drag the knee's prediction along."""
+    import sys
+    from pathlib import Path
+    sys.path.insert(0, str(Path(__file__).parent))
+    from test_track import _sliding_body, annotations_from_points, run_track
+    from humanimation.track import TrackOptions
+    frames, uv = _sliding_body()
+    r = run_track(frames, annotations_from_points(uv[0], (320, 240)), options=TrackOptions())
+    err = np.linalg.norm(r.tracks.uv - uv, axis=-1)
+    assert np.nanmax(err) < 6.0          # bands without the check: the right knee 30-56 px off

@@ -15,7 +15,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..skeleton import NUM_JOINTS, PARENTS
-from .appearance import TemplateBank, search
+from .appearance import TemplateBank, ncc, search
 from .background import BackgroundSettings, background_scores, on_background
 from .constraints import SkeletonLimits, body_size_px, bone_lengths, check_step
 from .flow import FlowSettings, lk_forward_backward
@@ -124,6 +124,8 @@ class TrackingPass:
         self.background = background if settings.background.enabled else None
         self.bg_score = np.full(NUM_JOINTS, np.nan)
         self.key_score = np.full(NUM_JOINTS, np.nan)
+        #: per limb bone (index into regions.LIMB_BONES): its band's patch when its lower joint was last seen
+        self.band_patches: dict[int, np.ndarray] = {}
 
     def _on_background(self, j: int, img: np.ndarray, uv: np.ndarray) -> bool:
         """Whether joint ``j`` at ``uv`` (working px) looks like the background model there; records the scores."""
@@ -291,22 +293,35 @@ class TrackingPass:
         """Move the joints with the torso and limb bones (:mod:`.regions`), parents first.
 
         ``uv_prev`` (16, 2) working px: the joints in the previous frame, seen or predicted;
-        ``was_seen`` (16,) bool: which were seen (a limb band whose lower joint was only
-        predicted stops short of it: ``RegionSettings.lost_limb_stop``)."""
+        ``was_seen`` (16,) bool: which were seen (a limb band needs its upper joint seen)."""
         r = self.s.regions
         polygons = [regions.torso_polygon(uv_prev, r.torso_shrink)]
         for upper, lower in regions.LIMB_BONES:
-            ends = r.limbs and np.all(np.isfinite(uv_prev[[upper, lower]]))
-            stop = 1.0 if was_seen[lower] else r.lost_limb_stop
-            polygons.append(regions.limb_band(uv_prev[upper], uv_prev[lower], r, stop) if ends else None)
+            ends = r.limbs and was_seen[upper] and np.all(np.isfinite(uv_prev[[upper, lower]]))
+            polygons.append(regions.limb_band(uv_prev[upper], uv_prev[lower], r) if ends else None)
         torso, *limbs = regions.part_motions(img_prev, img, polygons, r, self.s.flow, self.background_model)
         members = [j for j in regions.TORSO_MEMBERS if np.all(np.isfinite(uv_prev[j]))]
         if torso is not None and self._coherent(torso, uv_prev, members):
             for j in members:
                 self._move_with_part(j, regions.apply(torso, uv_prev[j]), r.torso_snap_px)
-        for (upper, lower), A in zip(regions.LIMB_BONES, limbs):
-            if A is not None and self._coherent(A, uv_prev, [upper]):
+        for b, ((upper, lower), band, A) in enumerate(zip(regions.LIMB_BONES, polygons[1:], limbs)):
+            if A is None:
+                continue
+            if was_seen[lower]:
+                self.band_patches[b] = regions.band_patch(img_prev, band)
+            elif not self._band_unchanged(b, img, regions.apply(A, band)):
+                continue                 # something else is in front of the band now
+            if self._coherent(A, uv_prev, [upper]):
                 self._move_with_part(lower, regions.apply(A, uv_prev[lower]), r.limb_snap_px)
+
+    def _band_unchanged(self, b: int, img: np.ndarray, band: np.ndarray) -> bool:
+        """Whether limb bone ``b``'s band (4, 2) working px in ``img`` looks as when its lower joint
+        was last seen (NCC >= ``band_min_ncc``; a flat band or none stored: False)."""
+        stored = self.band_patches.get(b)
+        if stored is None:
+            return False
+        score = ncc(stored, regions.band_patch(img, band))
+        return bool(score >= self.s.regions.band_min_ncc)      # NaN (flat) fails
 
     def _coherent(self, A: np.ndarray, uv_prev: np.ndarray, members: list) -> bool:
         """Whether the seen ``members`` moved with the part's motion ``A``: their

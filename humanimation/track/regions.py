@@ -14,11 +14,16 @@ backward, fitted by RANSAC; its joints are moved with it:
   so that it holds skin and clothes, not the arms or the background beside
   them; it carries neck, chest, abdomen, shoulders and hips
   (:data:`TORSO_MEMBERS`);
-* **limb bones** (upper arm, forearm, thigh, shank; :data:`LIMB_BONES`;
-  an option, off by default: on a body sliding with a planted foot a band
-  held a lost knee back, docs/tracking.md), parents first: a band ``limb_width`` x the bone's image length wide,
+* **limb bones** (upper arm, forearm, thigh, shank; :data:`LIMB_BONES`),
+  parents first: a band ``limb_width`` x the bone's image length wide,
   from ``limb_start`` of the way along the bone to its end; it carries the
   bone's lower joint (elbow, wrist, knee, ankle), which is rigid with it.
+  A band is only built from an upper joint seen in the previous frame.
+  When the lower joint is lost (its place a prediction), the band carries
+  it only if the band still looks as it did when the joint was last seen
+  (NCC of the band's pixels, :func:`band_patch`, at least
+  ``band_min_ncc``): a limb crossing in front of it changes that, and would
+  otherwise drag the prediction along with the occluder.
 
 Where there is a background model, corners on pixels that look like the
 background (absolute difference below ``foreground_min_diff`` grey levels)
@@ -75,9 +80,8 @@ class RegionSettings:
     limb_start : the band starts this fraction of the way from the upper joint
         (the upper joint's surroundings belong to the parent part)
     limb_snap_px : as ``torso_snap_px``, for the bone's lower joint
-    lost_limb_stop : when the lower joint is lost (its position a prediction),
-        the band stops this fraction of the way along the bone: the predicted
-        end may lie off the limb, and a band reaching it would hold it there
+    band_min_ncc : a band carries its lost lower joint only if its pixels
+        match, at least this well, those of the last frame it was seen in
     foreground_min_diff : corners where the frame differs from the background
         model by less than this (grey levels) are not used; 0: use all
     max_features : corners per part at most
@@ -93,7 +97,7 @@ class RegionSettings:
     """
 
     enabled: bool = True
-    limbs: bool = False
+    limbs: bool = True
     torso_shrink: float = 0.8
     torso_snap_px: float = 1.0
     limb_width: float = 0.35
@@ -101,7 +105,7 @@ class RegionSettings:
     limb_start: float = 0.15
     limb_snap_px: float = 8.0
     foreground_min_diff: int = 20
-    lost_limb_stop: float = 0.6
+    band_min_ncc: float = 0.8
     max_features: int = 200
     quality: float = 0.005
     min_distance_px: float = 4.0
@@ -121,17 +125,17 @@ def torso_polygon(uv: np.ndarray, shrink: float) -> np.ndarray | None:
     return centre + shrink * (quad - centre)
 
 
-def limb_band(upper: np.ndarray, lower: np.ndarray, s: RegionSettings, stop: float = 1.0) -> np.ndarray | None:
+def limb_band(upper: np.ndarray, lower: np.ndarray, s: RegionSettings) -> np.ndarray | None:
     """A bone's band, shape (4, 2) working px, between points ``upper`` and ``lower`` (2,), from
-    ``limb_start`` to ``stop`` of the way along; None if degenerate."""
+    ``limb_start`` of the way along to ``lower``; None if degenerate."""
     d = lower - upper
     length = float(np.hypot(*d))
     if not np.isfinite(length) or length < 2 * s.limb_min_width_px:
         return None
     half = 0.5 * max(s.limb_width * length, s.limb_min_width_px)
     normal = np.array([-d[1], d[0]]) / length * half
-    start, end = upper + s.limb_start * d, upper + stop * d
-    return np.array([start + normal, end + normal, end - normal, start - normal])
+    start = upper + s.limb_start * d
+    return np.array([start + normal, lower + normal, lower - normal, start - normal])
 
 
 def part_corners(img_prev: np.ndarray, polygon: np.ndarray, s: RegionSettings,
@@ -207,6 +211,21 @@ def part_motions(img_prev: np.ndarray, img_next: np.ndarray, polygons: list, s: 
         out.append(fit_similarity(p0[sl], p1[sl], fb[sl], s))
         k += len(c)
     return out
+
+
+#: Size (along, across) in pixels of a band's canonical patch (:func:`band_patch`).
+BAND_PATCH_PX = (32, 12)
+
+
+def band_patch(img: np.ndarray, band: np.ndarray) -> np.ndarray:
+    """A band's pixels resampled to a canonical patch, shape (12, 32) float32 (along the bone x across).
+
+    ``img`` grey (H, W) uint8, ``band`` (4, 2) working px as :func:`limb_band` gives it
+    (first corner at the band's start, second at its end, fourth across from the first).
+    """
+    w, h = BAND_PATCH_PX
+    M = cv2.getAffineTransform(np.float32(band[[0, 1, 3]]), np.float32([[0, 0], [w, 0], [0, h]]))
+    return cv2.warpAffine(img, M, (w, h), flags=cv2.INTER_LINEAR).astype(np.float32)
 
 
 def apply(A: np.ndarray, uv: np.ndarray) -> np.ndarray:
