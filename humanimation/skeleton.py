@@ -79,6 +79,10 @@ BONES: tuple[tuple[int, int], ...] = tuple(
     (PARENTS[j], j) for j in range(NUM_JOINTS) if PARENTS[j] >= 0
 ) + (KEY_EDGE,)
 BONE_KEYS: tuple[str, ...] = tuple(bone_key(p, c) for p, c in BONES)
+#: The limb bones (parent, child): upper arms, forearms, thighs, shanks, each upper
+#: bone before the lower one of its limb (right arm, left arm, right leg, left leg).
+LIMB_BONES: tuple[tuple[int, int], ...] = tuple(
+    (p, c) for p, c in BONES[:-1] if JOINT_NAMES[c].rsplit("_", 1)[-1] in ("elbow", "wrist", "knee", "ankle"))
 
 # Segment lengths as fractions of standing height H.
 # Limb segments: Winter, D. A. (2009) Biomechanics and Motor Control of Human

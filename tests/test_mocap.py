@@ -93,16 +93,16 @@ def test_fk_matches_bvhio(clips, name, tmp_path):
 
 
 def test_fk_is_fast_on_the_longest_clip():
-    """Reading + FK of 2752 frames: about 0.2 s alone; best of two runs under 1 s
-    (the machine is shared, so one slow run is not a failure)."""
+    """Reading + FK of 2752 frames: about 0.2 s alone; best of three runs under 2 s
+    (the machine is shared and the suite runs beside other work, so a slow run is not a failure)."""
     elapsed = []
-    for _ in range(2):
+    for _ in range(3):
         t0 = time.perf_counter()
         clip = read_bvh(CLIPS["cmu_01_01_jump_hops_assimp.bvh"])
         _, p = forward_kinematics(clip)
         elapsed.append(time.perf_counter() - t0)
     assert p.shape == (2752, len(clip.joints), 3)
-    assert min(elapsed) < 1.0, f"reading + FK of 2752 frames took {min(elapsed):.2f} s"
+    assert min(elapsed) < 2.0, f"reading + FK of 2752 frames took {min(elapsed):.2f} s"
 
 
 ODD_BVH = """HIERARCHY

@@ -7,7 +7,7 @@ import numpy as np
 from ..camera import Camera
 from ..checks import require_key_triangle_seen
 from ..lift.global_choice import lift_global
-from ..skeleton import BONE_KEYS, JOINT_NAMES, Skeleton
+from ..skeleton import JOINT_NAMES, LIMB_BONES, Skeleton, bone_key
 from .butterworth import butterworth_lowpass
 from .proportions import key_triangle_depth_m, lengths_from_projections
 from .sequence import HEIGHT_CHAIN, KNOWN_LENGTH_SIGMA, LENGTH_PRIOR_SIGMA, refine_sequence
@@ -68,7 +68,7 @@ SIGMA_FACTOR = 3.0
 #: shortening them by 3 % cost 40.7 -> 43.0 mm (2 px).
 CHOICE_LIMB_FACTOR = 0.97
 #: The limb bones :data:`CHOICE_LIMB_FACTOR` applies to.
-LIMB_BONE_KEYS = tuple(k for k in BONE_KEYS if k.split("-")[1].split("_")[-1] in ("elbow", "wrist", "knee", "ankle"))
+LIMB_BONE_KEYS = tuple(bone_key(p, c) for p, c in LIMB_BONES)
 
 
 def choice_skeleton(estimated: Skeleton) -> Skeleton:

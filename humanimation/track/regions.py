@@ -50,7 +50,7 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
-from ..skeleton import JOINT_INDEX
+from ..skeleton import JOINT_INDEX, LIMB_BONES  # LIMB_BONES: (upper, lower) joints, upper bones first
 from .flow import FlowSettings, lk_forward_backward
 
 #: Torso corners, in polygon order (working-scale positions of these joints).
@@ -58,14 +58,6 @@ TORSO_CORNERS: tuple[int, ...] = tuple(JOINT_INDEX[n] for n in ("right_shoulder"
 #: Joints moved with the torso.
 TORSO_MEMBERS: tuple[int, ...] = tuple(JOINT_INDEX[n] for n in (
     "neck", "chest", "abdomen", "right_shoulder", "left_shoulder", "right_hip", "left_hip"))
-#: Limb bones (upper joint, lower joint), upper bones before lower ones.
-LIMB_BONES: tuple[tuple[int, int], ...] = tuple((JOINT_INDEX[a], JOINT_INDEX[b]) for a, b in (
-    ("right_shoulder", "right_elbow"), ("right_elbow", "right_wrist"),
-    ("left_shoulder", "left_elbow"), ("left_elbow", "left_wrist"),
-    ("right_hip", "right_knee"), ("right_knee", "right_ankle"),
-    ("left_hip", "left_knee"), ("left_knee", "left_ankle")))
-
-
 @dataclass(frozen=True)
 class RegionSettings:
     """How parts are followed (working-scale pixels).
