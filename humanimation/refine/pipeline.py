@@ -54,18 +54,18 @@ SIGMA_FACTOR = 3.0
 
 #: When the bone lengths are estimated (only a height given), the near/far
 #: choices use the limb bones (upper arm, forearm, thigh, shank) this much
-#: shorter than estimated; the fit then starts from the estimate itself.  A limb
-#: taken too long has two candidates apart in every frame, so the choices cannot
-#: cross from near to far where the real limb turns through the image plane (its
-#: candidates never meet); one taken too short meets its ray's closest point for
-#: a few frames there (lengthened) and can cross.  An estimate is off by several
-#: per cent either way, so the choices take it on the short side.  Measured
-#: (benchmarks/reconstruct.py --height-only, mean root-relative MPJPE of the 8
-#: cases, factor 1 / 0.97 / 0.95): 2 px 57.8 / 50.7 / 51.5 mm, exact 2D 54.9 /
-#: 46.9, 5 px 78.0 / 73.7, 20 % missing 62.5 / 55.3, but 20 deg down 85.7 / 94.2 /
-#: 97.7; the Pose2Sim 2D reference lifted, cam01 108 / 79 / 93, cam02 131 / 128 /
-#: 132 (docs/methods.md, session 7).  With exact lengths it is not applied:
-#: shortening them by 3 % cost 40.7 -> 43.0 mm (2 px).
+#: shorter than estimated; the fit then starts from the estimate itself.
+#: Measured (benchmarks/reconstruct.py --height-only, mean root-relative MPJPE of
+#: the 8 cases, factor 1 / 0.97 / 0.95): 2 px 57.8 / 50.7 / 51.5 mm (all 8 cases
+#: better), exact 2D 54.9 / 46.9, 5 px 78.0 / 73.7, 20 % missing 62.5 / 55.3, but
+#: 20 deg down 85.7 / 94.2 / 97.7; the Pose2Sim 2D reference lifted, cam01 108 /
+#: 79 / 93, cam02 131 / 128 / 132 (docs/methods.md, session 7).  Why is not
+#: established.  The hypothesis it was tried on: a limb taken too long has two
+#: candidates apart in every frame and cannot cross from near to far where the
+#: real limb turns through the image plane, one taken too short can.  But with the
+#: exact lengths any shortening hurts (0.99: 40.7 -> 44.2 mm at 2 px; 0.97: 43.0),
+#: so it is not a general "err short" rule; it is applied to estimated lengths
+#: only, whose single bones are off by up to +-10 %.
 CHOICE_LIMB_FACTOR = 0.97
 #: The limb bones :data:`CHOICE_LIMB_FACTOR` applies to.
 LIMB_BONE_KEYS = tuple(bone_key(p, c) for p, c in LIMB_BONES)
