@@ -142,3 +142,25 @@ def test_choices_take_estimated_limbs_short_and_given_lengths_as_given(walk, mon
     for k in ("right_hip-right_knee", "chest-abdomen"):
         factor = CHOICE_LIMB_FACTOR if k in LIMB_BONE_KEYS else 1.0
         assert got[k] == pytest.approx(factor * estimated[k] * table[k], rel=2e-3)
+
+
+def test_view_elevation_is_the_cameras_look_down_angle_plus_the_persons_lean(walk):
+    from humanimation.refine.pipeline import LEVEL_VIEW_DEG, view_elevation_deg
+    level = synthesize(walk.joints_world, walk.fps, yaw_deg=30.0)
+    down = synthesize(walk.joints_world, walk.fps, yaw_deg=30.0, pitch_deg=20.0)
+    e0, e20 = view_elevation_deg(level.joints_cam), view_elevation_deg(down.joints_cam)
+    assert abs(e0) < LEVEL_VIEW_DEG                     # the walker leans a few degrees
+    assert e20 - e0 == pytest.approx(20.0, abs=1.5)     # the camera's 20 degrees on top
+    assert np.isnan(view_elevation_deg(np.full((3, 16, 3), np.nan)))
+
+
+def test_the_limb_factor_applies_only_to_a_level_view(walk, monkeypatch):
+    import humanimation.refine.pipeline as pipeline
+    down = synthesize(walk.joints_world[:60], walk.fps, yaw_deg=30.0, pitch_deg=30.0)
+    m = reconstruct(down.tracks, camera=down.camera, height_m=walk.standing_height_m)
+    assert m.diagnostics["view_elevation_deg"] > pipeline.LEVEL_VIEW_DEG
+    assert m.diagnostics["choice_limb_factor"] == 1.0
+    level = synthesize(walk.joints_world[:60], walk.fps, yaw_deg=30.0)
+    m = reconstruct(level.tracks, camera=level.camera, height_m=walk.standing_height_m)
+    assert m.diagnostics["view_elevation_deg"] < pipeline.LEVEL_VIEW_DEG
+    assert m.diagnostics["choice_limb_factor"] == pipeline.CHOICE_LIMB_FACTOR

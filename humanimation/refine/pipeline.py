@@ -7,6 +7,7 @@ import numpy as np
 from ..camera import Camera
 from ..checks import require_key_triangle_seen
 from ..lift.global_choice import lift_global
+from ..lift.limits import trunk_frame
 from ..skeleton import JOINT_NAMES, LIMB_BONES, Skeleton, bone_key
 from .butterworth import butterworth_lowpass
 from .proportions import key_triangle_depth_m, lengths_from_projections
@@ -52,23 +53,47 @@ def interpolate_gaps(a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 SIGMA_FACTOR = 3.0
 
 
-#: When the bone lengths are estimated (only a height given), the near/far
-#: choices use the limb bones (upper arm, forearm, thigh, shank) this much
-#: shorter than estimated; the fit then starts from the estimate itself.
-#: Measured (benchmarks/reconstruct.py --height-only, mean root-relative MPJPE of
-#: the 8 cases, factor 1 / 0.97 / 0.95): 2 px 57.8 / 50.7 / 51.5 mm (all 8 cases
-#: better), exact 2D 54.9 / 46.9, 5 px 78.0 / 73.7, 20 % missing 62.5 / 55.3, but
-#: 20 deg down 85.7 / 94.2 / 97.7; the Pose2Sim 2D reference lifted, cam01 108 /
-#: 79 / 93, cam02 131 / 128 / 132 (docs/methods.md, session 7).  Why is not
-#: established.  The hypothesis it was tried on: a limb taken too long has two
-#: candidates apart in every frame and cannot cross from near to far where the
-#: real limb turns through the image plane, one taken too short can.  But with the
-#: exact lengths any shortening hurts (0.99: 40.7 -> 44.2 mm at 2 px; 0.97: 43.0),
-#: so it is not a general "err short" rule; it is applied to estimated lengths
-#: only, whose single bones are off by up to +-10 %.
+#: When the bone lengths are estimated (only a height given) and the camera looks
+#: at the body about level (:data:`LEVEL_VIEW_DEG`), the near/far choices use the
+#: limb bones (upper arm, forearm, thigh, shank) this much shorter than estimated;
+#: the fit then starts from the estimate itself.  Measured (benchmarks/reconstruct.py
+#: --height-only, mean root-relative MPJPE of the 8 cases, factor 1 / 0.97, applied
+#: at every elevation): level, 2 px 57.8 / 50.7 mm (all 8 cases better), exact 2D
+#: 54.9 / 46.9, 5 px 78.0 / 73.7, 20 % missing 62.5 / 55.3; camera 10 deg down
+#: 70.5 / 67.8, but 20 deg down 85.7 / 94.2 and 30 deg down 91.1 / 97.9; the
+#: Pose2Sim 2D reference lifted, cam01 108 / 79, cam02 131 / 128 (docs/methods.md,
+#: session 7).  Why is not established.  The hypothesis it was tried on: a limb
+#: taken too long has two candidates apart in every frame and cannot cross from near
+#: to far where the real limb turns through the image plane, one taken too short
+#: can.  But with the exact lengths any shortening hurts (0.99: 40.7 -> 44.2 mm at
+#: 2 px; 0.97: 43.0), so it is not a general "err short" rule; it is applied to
+#: estimated lengths only, whose single bones are off by up to +-10 %, and only
+#: where the estimate's premise holds (a camera that looks down never sees a
+#: standing leg parallel to the image: refine/proportions.py).
 CHOICE_LIMB_FACTOR = 0.97
+#: The camera counts as about level when the body's trunk, as a first round of
+#: choices places it, leans its top toward the camera by less than this (median
+#: over the sequence; :func:`view_elevation_deg`).  That median is the camera's
+#: elevation plus the person's own lean: on the 8 cases it came out -15..9 deg with
+#: a level camera, -7..13 at 10 deg down, 13..23 at 20, 18..33 at 30; the Pose2Sim
+#: cameras (18-22 deg down) 5 (cam01, the subject leans away from it) and 16 (cam02).
+#: With this gate: level 50.7, 10 deg down 67.7, 20 deg down 85.7, 30 deg down 91.1.
+LEVEL_VIEW_DEG = 10.0
 #: The limb bones :data:`CHOICE_LIMB_FACTOR` applies to.
 LIMB_BONE_KEYS = tuple(bone_key(p, c) for p, c in LIMB_BONES)
+
+
+def view_elevation_deg(joints_cam: np.ndarray) -> float:
+    """Degrees the trunk of ``joints_cam`` (N, 16, 3) metres, camera frame, leans its top
+    toward the camera: the median of its up axis (:func:`~humanimation.lift.limits.trunk_frame`)
+    over the frames, as an elevation (positive: seen from above, as by a camera looking
+    down at an upright person).  NaN when no frame has a trunk."""
+    _, up, _ = trunk_frame(joints_cam)
+    ok = np.isfinite(up).all(axis=-1)
+    if not ok.any():
+        return float("nan")
+    u = np.median(up[ok], axis=0)
+    return float(np.degrees(np.arcsin(np.clip(-u[2] / np.linalg.norm(u), -1.0, 1.0))))
 
 
 def choice_skeleton(estimated: Skeleton) -> Skeleton:
@@ -125,8 +150,15 @@ def lift_sequence(uv: np.ndarray, camera: Camera, skeleton_prior: Skeleton, *, f
         depth_m = key_triangle_depth_m(uv_choose, camera, skeleton_prior)
         skeleton_prior, proportions = lengths_from_projections(uv_choose, depth_m, camera, skeleton_prior,
                                                                HEIGHT_CHAIN)
-    choose_with = skeleton_prior if lengths_known else choice_skeleton(skeleton_prior)
-    X0, gdiag = lift_global(uv_choose, camera, choose_with, fps=fps, overrides=overrides)
+    X0, gdiag = lift_global(uv_choose, camera, skeleton_prior, fps=fps, overrides=overrides)
+    elevation = float("nan")
+    if not lengths_known:
+        # estimated lengths, a camera about level: the choices again with the limbs short
+        elevation = view_elevation_deg(X0)
+        if elevation < LEVEL_VIEW_DEG:
+            X0, gdiag = lift_global(uv_choose, camera, choice_skeleton(skeleton_prior), fps=fps,
+                                    overrides=overrides)
+    limb_factor = CHOICE_LIMB_FACTOR if (not lengths_known and elevation < LEVEL_VIEW_DEG) else 1.0
     X0, _ = interpolate_gaps(X0)
     if progress is not None:
         progress("choices", 1, 1)
@@ -156,6 +188,8 @@ def lift_sequence(uv: np.ndarray, camera: Camera, skeleton_prior: Skeleton, *, f
         "rounds": history,
         "global_choice": gdiag,
         "proportions_from_tracks": proportions,
+        "view_elevation_deg": round(elevation, 2) if np.isfinite(elevation) else None,
+        "choice_limb_factor": limb_factor,
         "estimated_bone_lengths_m": {k: round(v, 4) for k, v in skeleton.bone_lengths_m.items()},
         "estimated_focal_px": float(cam.focal_px),
         "focal_estimated": bool(estimate_focal),
