@@ -160,7 +160,30 @@ def test_the_limb_factor_applies_only_to_a_level_view(walk, monkeypatch):
     m = reconstruct(down.tracks, camera=down.camera, height_m=walk.standing_height_m)
     assert m.diagnostics["view_elevation_deg"] > pipeline.LEVEL_VIEW_DEG
     assert m.diagnostics["choice_limb_factor"] == 1.0
+    # ... and the shanks' images are taken as foreshortened by that elevation
+    assert m.diagnostics["proportions_from_tracks"]["elevation_deg"] == pytest.approx(m.diagnostics["view_elevation_deg"], abs=0.01)
     level = synthesize(walk.joints_world[:60], walk.fps, yaw_deg=30.0)
     m = reconstruct(level.tracks, camera=level.camera, height_m=walk.standing_height_m)
     assert m.diagnostics["view_elevation_deg"] < pipeline.LEVEL_VIEW_DEG
     assert m.diagnostics["choice_limb_factor"] == pipeline.CHOICE_LIMB_FACTOR
+    assert m.diagnostics["proportions_from_tracks"]["elevation_deg"] == 0.0
+
+
+def test_a_camera_looking_down_lengthens_the_shanks_by_one_over_the_cosine(walk):
+    from humanimation.refine.proportions import UPRIGHT_BONES
+    case = synthesize(walk.joints_world, walk.fps, yaw_deg=30.0, pitch_deg=20.0)
+    table = Skeleton.from_height(walk.standing_height_m)
+    depth = case.joints_cam[:, JOINT_INDEX["chest"], 2]
+    level, d0 = lengths_from_projections(case.uv_true, depth, case.camera, table, HEIGHT_CHAIN)
+    down, d20 = lengths_from_projections(case.uv_true, depth, case.camera, table, HEIGHT_CHAIN, elevation_deg=20.0)
+    assert set(UPRIGHT_BONES) == {"right_knee-right_ankle", "left_knee-left_ankle"}
+    assert d0["elevation_deg"] == 0.0 and d20["elevation_deg"] == 20.0
+    for shank in UPRIGHT_BONES:
+        assert shank not in d0["floored"] and shank not in d20["floored"]
+        ratio = (down.bone_lengths_m[shank] / down.bone_lengths_m["right_hip-right_knee"]) / (
+            level.bone_lengths_m[shank] / level.bone_lengths_m["right_hip-right_knee"])
+        assert ratio == pytest.approx(1 / np.cos(np.radians(20.0)), rel=1e-9)
+    # the chain still has the height's length, and a negative elevation (looking up) changes nothing
+    assert _chain(down.bone_lengths_m) == pytest.approx(_chain(table.bone_lengths_m), rel=1e-6)
+    up, _ = lengths_from_projections(case.uv_true, depth, case.camera, table, HEIGHT_CHAIN, elevation_deg=-20.0)
+    assert up.bone_lengths_m == level.bone_lengths_m

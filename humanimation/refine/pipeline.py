@@ -147,17 +147,22 @@ def lift_sequence(uv: np.ndarray, camera: Camera, skeleton_prior: Skeleton, *, f
     proportions = None
     if not lengths_known:
         # only a height: the proportions from the tracks (:mod:`.proportions`) before the choices
-        depth_m = key_triangle_depth_m(uv_choose, camera, skeleton_prior)
-        skeleton_prior, proportions = lengths_from_projections(uv_choose, depth_m, camera, skeleton_prior,
-                                                               HEIGHT_CHAIN)
+        table = skeleton_prior
+        depth_m = key_triangle_depth_m(uv_choose, camera, table)
+        skeleton_prior, proportions = lengths_from_projections(uv_choose, depth_m, camera, table, HEIGHT_CHAIN)
     X0, gdiag = lift_global(uv_choose, camera, skeleton_prior, fps=fps, overrides=overrides)
     elevation = float("nan")
     if not lengths_known:
-        # estimated lengths, a camera about level: the choices again with the limbs short
         elevation = view_elevation_deg(X0)
         if elevation < LEVEL_VIEW_DEG:
+            # estimated lengths, a camera about level: the choices again with the limbs short
             X0, gdiag = lift_global(uv_choose, camera, choice_skeleton(skeleton_prior), fps=fps,
                                     overrides=overrides)
+        elif elevation >= LEVEL_VIEW_DEG:
+            # a camera that looks down: the shanks' images are foreshortened; lengths and choices again
+            skeleton_prior, proportions = lengths_from_projections(uv_choose, depth_m, camera, table,
+                                                                   HEIGHT_CHAIN, elevation_deg=elevation)
+            X0, gdiag = lift_global(uv_choose, camera, skeleton_prior, fps=fps, overrides=overrides)
     limb_factor = CHOICE_LIMB_FACTOR if (not lengths_known and elevation < LEVEL_VIEW_DEG) else 1.0
     X0, _ = interpolate_gaps(X0)
     if progress is not None:

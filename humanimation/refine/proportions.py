@@ -65,6 +65,20 @@ TRUNK_PERCENTILE = 50.0
 #: error was tried: neither tells the two apart.
 FRONTAL_WIDTH = 0.97
 KEY_SIDES = tuple(k for (p, c), k in zip(BONES, BONE_KEYS) if p in KEY_JOINTS and c in KEY_JOINTS)
+#: The shanks stay near vertical through stance and swing (the thighs swing through
+#: the image plane, the shanks hardly), so a camera that looks down at an upright
+#: person by an angle e never sees them longer than cos(e) of their length: their
+#: image lengths are divided by cos(e) when the view's elevation is known
+#: (``elevation_deg``).  With exact 2D and the true depths, the shanks' 80th
+#: percentile is 1.00 of their length seen level and 0.83-0.87 seen 20 deg down
+#: (the other bones 0.88-1.00).  Measured (benchmarks/reconstruct.py --height-only,
+#: 2 px, mean root-relative MPJPE of the 8 cases, elevation from a first round of
+#: choices, applied where it reads >= 10 deg; without / with): 10 deg down 67.7 /
+#: 66.3, 20 deg down 85.7 / 78.8 (noise seed 1 79.0 / 76.6), 30 deg down 91.1 /
+#: 83.5; the Pose2Sim 2D reference, cam02 (16 deg) 131.1 / 128.1, cam01 (5 deg)
+#: not corrected.  Correcting the whole height chain or both leg bones instead:
+#: 91.3 and 94.9 at 20 deg down (the thighs and the trunk do get parallel to the image).
+UPRIGHT_BONES = ("right_knee-right_ankle", "left_knee-left_ankle")
 
 
 def key_triangle_depth_m(uv: np.ndarray, camera: Camera, skeleton: Skeleton) -> np.ndarray:
@@ -81,7 +95,7 @@ def key_triangle_depth_m(uv: np.ndarray, camera: Camera, skeleton: Skeleton) -> 
 
 
 def lengths_from_projections(uv: np.ndarray, depth_m: np.ndarray, camera: Camera, prior: Skeleton,
-                             chain: dict[str, float]) -> tuple[Skeleton, dict]:
+                             chain: dict[str, float], elevation_deg: float = 0.0) -> tuple[Skeleton, dict]:
     """Bone lengths with the prior's chain length and the tracks' proportions.
 
     Parameters
@@ -92,6 +106,9 @@ def lengths_from_projections(uv: np.ndarray, depth_m: np.ndarray, camera: Camera
     camera : intrinsics
     prior : the table's lengths for the person's height
     chain : weight per bone key of the height's chain
+    elevation_deg : how far the camera looks down at the person, degrees (0: level;
+        only a positive value changes anything): the :data:`UPRIGHT_BONES`' image
+        lengths are divided by its cosine
 
     Returns
     -------
@@ -99,9 +116,12 @@ def lengths_from_projections(uv: np.ndarray, depth_m: np.ndarray, camera: Camera
         ratio to the prior, and the bones set by their floor (or the table).
     """
     f = camera.focal_px
+    upright = 1.0 / np.cos(np.radians(np.clip(elevation_deg, 0.0, 80.0)))
     seen = {}
     for (p, c), key in zip(BONES, BONE_KEYS):
         length = np.linalg.norm(uv[:, c] - uv[:, p], axis=-1) * depth_m / f
+        if key in UPRIGHT_BONES:
+            length = length * upright
         length = length[np.isfinite(length)]
         q = TRUNK_PERCENTILE if key in TRUNK_BONES else PERCENTILE
         seen[key] = float(np.percentile(length, q)) if length.size else np.nan
@@ -117,7 +137,7 @@ def lengths_from_projections(uv: np.ndarray, depth_m: np.ndarray, camera: Camera
     unit.update({b: seen[b] if frontal else L0[b] for b in KEY_SIDES})
     k = sum(w * L0[b] for b, w in chain.items()) / sum(w * unit[b] for b, w in chain.items())
     out = {b: k * unit[b] for b in BONE_KEYS}
-    diag = {"scale": float(k),
+    diag = {"scale": float(k), "elevation_deg": float(elevation_deg),
             "ratio_to_table": {b: round(out[b] / L0[b], 3) for b in BONE_KEYS},
             "key_triangle": "seen from the front: the tracks'" if frontal else "the table's shape",
             "from_table": [b for b in BONE_KEYS if (b in KEY_SIDES and not frontal) or not np.isfinite(seen[b])],
