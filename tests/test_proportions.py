@@ -176,9 +176,9 @@ def test_a_camera_looking_down_lengthens_the_shanks_by_one_over_the_cosine(walk)
     depth = case.joints_cam[:, JOINT_INDEX["chest"], 2]
     level, d0 = lengths_from_projections(case.uv_true, depth, case.camera, table, HEIGHT_CHAIN)
     down, d20 = lengths_from_projections(case.uv_true, depth, case.camera, table, HEIGHT_CHAIN, elevation_deg=20.0)
-    assert set(UPRIGHT_BONES) == {"right_knee-right_ankle", "left_knee-left_ankle"}
+    assert set(UPRIGHT_BONES) == {"right_knee-right_ankle", "left_knee-left_ankle", "chest-abdomen"}
     assert d0["elevation_deg"] == 0.0 and d20["elevation_deg"] == 20.0
-    for shank in UPRIGHT_BONES:
+    for shank in ("right_knee-right_ankle", "left_knee-left_ankle"):
         assert shank not in d0["floored"] and shank not in d20["floored"]
         ratio = (down.bone_lengths_m[shank] / down.bone_lengths_m["right_hip-right_knee"]) / (
             level.bone_lengths_m[shank] / level.bone_lengths_m["right_hip-right_knee"])

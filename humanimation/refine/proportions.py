@@ -65,20 +65,23 @@ TRUNK_PERCENTILE = 50.0
 #: error was tried: neither tells the two apart.
 FRONTAL_WIDTH = 0.97
 KEY_SIDES = tuple(k for (p, c), k in zip(BONES, BONE_KEYS) if p in KEY_JOINTS and c in KEY_JOINTS)
-#: The shanks stay near vertical through stance and swing (the thighs swing through
-#: the image plane, the shanks hardly), so a camera that looks down at an upright
-#: person by an angle e never sees them longer than cos(e) of their length: their
-#: image lengths are divided by cos(e) when the view's elevation is known
+#: The bones that stay near vertical while a person is upright: the shanks through
+#: stance and swing (the thighs swing through the image plane, the shanks hardly)
+#: and the spine (chest-abdomen).  A camera that looks down at an upright person by
+#: an angle e never sees them longer than cos(e) of their length, so their image
+#: lengths are divided by cos(e) when the view's elevation is known
 #: (``elevation_deg``).  With exact 2D and the true depths, the shanks' 80th
-#: percentile is 1.00 of their length seen level and 0.83-0.87 seen 20 deg down
-#: (the other bones 0.88-1.00).  Measured (benchmarks/reconstruct.py --height-only,
-#: 2 px, mean root-relative MPJPE of the 8 cases, elevation from a first round of
-#: choices, applied where it reads >= 10 deg; without / with): 10 deg down 67.7 /
-#: 66.3, 20 deg down 85.7 / 78.8 (noise seed 1 79.0 / 76.6), 30 deg down 91.1 /
-#: 83.5; the Pose2Sim 2D reference, cam02 (16 deg) 131.1 / 128.1, cam01 (5 deg)
-#: not corrected.  Correcting the whole height chain or both leg bones instead:
-#: 91.3 and 94.9 at 20 deg down (the thighs and the trunk do get parallel to the image).
-UPRIGHT_BONES = ("right_knee-right_ankle", "left_knee-left_ankle")
+#: percentile is 1.00 of their length seen level and 0.83-0.87 seen 20 deg down,
+#: the spine's median 1.00 and 0.95 (the other bones 0.88-1.00).  Measured
+#: (benchmarks/reconstruct.py --height-only, 2 px, mean root-relative MPJPE of the 8
+#: cases, elevation from a first round of choices, applied where it reads >= 10 deg;
+#: none / the shanks / the shanks and the spine): 10 deg down 67.7 / 66.3 / 66.5,
+#: 20 deg down 85.7 / 78.8 / 76.6 (noise seed 1 79.0 / 76.6 / 70.7), 30 deg down
+#: 91.1 / 83.5 / 74.4; the Pose2Sim 2D reference, cam02 (reads 16 deg) 131.1 / 128.1 /
+#: 121.4, cam01 (reads 5 deg) not corrected.  The whole height chain or both leg
+#: bones instead: 91.3 and 94.9 at 20 deg down (the thighs come parallel to the
+#: image; the head leans forward; the hip bones lie across).
+UPRIGHT_BONES = ("right_knee-right_ankle", "left_knee-left_ankle", "chest-abdomen")
 
 
 def key_triangle_depth_m(uv: np.ndarray, camera: Camera, skeleton: Skeleton) -> np.ndarray:
