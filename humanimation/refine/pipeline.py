@@ -77,7 +77,9 @@ CHOICE_LIMB_FACTOR = 0.97
 #: elevation plus the person's own lean: on the 8 cases it came out -15..9 deg with
 #: a level camera, -7..13 at 10 deg down, 13..23 at 20, 18..33 at 30; the Pose2Sim
 #: cameras (18-22 deg down) 5 (cam01, the subject leans away from it) and 16 (cam02).
-#: With this gate: level 50.7, 10 deg down 67.7, 20 deg down 85.7, 30 deg down 91.1.
+#: With this gate: level 50.7, 10 deg down 67.7, 20 deg down 85.7, 30 deg down 91.1
+#: (then, with the upright bones corrected at views that read looking down,
+#: proportions.UPRIGHT_BONES: 66.5, 76.6, 74.4).
 LEVEL_VIEW_DEG = 10.0
 #: The limb bones :data:`CHOICE_LIMB_FACTOR` applies to.
 LIMB_BONE_KEYS = tuple(bone_key(p, c) for p, c in LIMB_BONES)
@@ -151,19 +153,20 @@ def lift_sequence(uv: np.ndarray, camera: Camera, skeleton_prior: Skeleton, *, f
         depth_m = key_triangle_depth_m(uv_choose, camera, table)
         skeleton_prior, proportions = lengths_from_projections(uv_choose, depth_m, camera, table, HEIGHT_CHAIN)
     X0, gdiag = lift_global(uv_choose, camera, skeleton_prior, fps=fps, overrides=overrides)
-    elevation = float("nan")
+    elevation, limb_factor = float("nan"), 1.0
     if not lengths_known:
+        # the view's elevation from these choices (NaN, no trunk anywhere: neither branch)
         elevation = view_elevation_deg(X0)
         if elevation < LEVEL_VIEW_DEG:
-            # estimated lengths, a camera about level: the choices again with the limbs short
+            # a camera about level: the choices again with the limbs short
+            limb_factor = CHOICE_LIMB_FACTOR
             X0, gdiag = lift_global(uv_choose, camera, choice_skeleton(skeleton_prior), fps=fps,
                                     overrides=overrides)
         elif elevation >= LEVEL_VIEW_DEG:
-            # a camera that looks down: the shanks' images are foreshortened; lengths and choices again
+            # a camera that looks down: the upright bones' images are foreshortened; lengths and choices again
             skeleton_prior, proportions = lengths_from_projections(uv_choose, depth_m, camera, table,
                                                                    HEIGHT_CHAIN, elevation_deg=elevation)
             X0, gdiag = lift_global(uv_choose, camera, skeleton_prior, fps=fps, overrides=overrides)
-    limb_factor = CHOICE_LIMB_FACTOR if (not lengths_known and elevation < LEVEL_VIEW_DEG) else 1.0
     X0, _ = interpolate_gaps(X0)
     if progress is not None:
         progress("choices", 1, 1)
