@@ -52,7 +52,9 @@ def _method_parameters(method: str) -> dict:
                     "robust_scale": s.ROBUST_SCALE, "choice_cutoff_hz": p.CHOICE_CUTOFF_HZ,
                     "smooth_above_px": p.SMOOTH_ABOVE_PX, "max_iterations": s.MAX_ITER,
                     "height_chain_sigma": s.HEIGHT_CHAIN_SIGMA,
-                    "proportion_percentile": q.PERCENTILE, "proportion_floor": q.FLOOR})
+                    "proportion_percentile": q.PERCENTILE, "proportion_floor": q.FLOOR,
+                    "choice_limb_factor": p.CHOICE_LIMB_FACTOR, "level_view_deg": p.LEVEL_VIEW_DEG,
+                    "upright_bones": list(q.UPRIGHT_BONES)})
     return out
 
 
