@@ -33,6 +33,8 @@ limit violation against ``LIMIT_SCALE_RAD``, a lengthening against
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 
 from ..calibrate.p3p import key_triangle_poses
@@ -312,19 +314,30 @@ def _unary(viol, lengthened, L):
     return np.square(viol / LIMIT_SCALE_RAD) + np.square(lengthened / (LENGTHEN_SCALE * L))[..., None]
 
 
-def lift_global(uv: np.ndarray, camera: Camera, skeleton: Skeleton, *, fps: float = 30.0,
-                overrides: dict | None = None) -> tuple[np.ndarray, dict]:
-    """3D joints with sequence-wide choices.
+@dataclass
+class _KeyPath:
+    """Steps 1-3 of the module docstring: the key triangle's pose per frame.
 
-    Parameters
-    ----------
-    uv : (N, 16, 2) pixels, NaN for missing; camera; skeleton (metres)
-    fps : frames per second (sets the acceleration scale)
-    overrides : {(frame, joint): 0 near | 1 far}
-
-    Returns joints_cam (N, 16, 3) metres, camera frame, and diagnostics.
+    X : (N, 16, 3) metres, camera frame, NaN but the key triangle's joints;
+    rays : (N, 16, 3) unit; L : (16,) metres, each joint's bone to its parent;
+    valid, pose_cost : (N, K) the P3P poses that exist and their costs;
+    tri_choice : (N,) the chosen pose; none : (N,) frames without a pose;
+    sigma_acc : metres per frame^2, the acceleration scale; w_acc : its weight.
     """
-    uv = np.asarray(uv, dtype=float)
+
+    X: np.ndarray
+    rays: np.ndarray
+    L: np.ndarray
+    valid: np.ndarray
+    pose_cost: np.ndarray
+    tri_choice: np.ndarray
+    none: np.ndarray
+    sigma_acc: float
+    w_acc: float
+
+
+def _key_triangle_path(uv: np.ndarray, camera: Camera, skeleton: Skeleton, fps: float) -> _KeyPath:
+    """Steps 1-3 of the module docstring on tracks ``uv`` (N, 16, 2) pixels (:class:`_KeyPath`)."""
     N = uv.shape[0]
     rays = camera.rays(uv)
     L = skeleton.parent_lengths()
@@ -372,6 +385,36 @@ def lift_global(uv: np.ndarray, camera: Camera, skeleton: Skeleton, *, fps: floa
     X[:, key] = P[np.arange(N), tri_choice]
     X[none] = np.nan
 
+    return _KeyPath(X, rays, L, valid, pose_cost, tri_choice, none, float(sigma_acc), float(w_acc))
+
+
+def choose_key_triangle(uv: np.ndarray, camera: Camera, skeleton: Skeleton, *, fps: float = 30.0) -> np.ndarray:
+    """The key triangle as :func:`lift_global` chooses it (its steps 1-3), without the rest.
+
+    uv : (N, 16, 2) pixels, NaN for missing.  Returns (N, 16, 3) metres, camera frame:
+    the right shoulder, left shoulder and chest placed, every other joint NaN.
+    """
+    return _key_triangle_path(np.asarray(uv, dtype=float), camera, skeleton, fps).X
+
+
+def lift_global(uv: np.ndarray, camera: Camera, skeleton: Skeleton, *, fps: float = 30.0,
+                overrides: dict | None = None) -> tuple[np.ndarray, dict]:
+    """3D joints with sequence-wide choices.
+
+    Parameters
+    ----------
+    uv : (N, 16, 2) pixels, NaN for missing; camera; skeleton (metres)
+    fps : frames per second (sets the acceleration scale)
+    overrides : {(frame, joint): 0 near | 1 far}
+
+    Returns joints_cam (N, 16, 3) metres, camera frame, and diagnostics.
+    """
+    uv = np.asarray(uv, dtype=float)
+    N = uv.shape[0]
+    kp = _key_triangle_path(uv, camera, skeleton, fps)
+    X, rays, L, w_acc = kp.X, kp.rays, kp.L, kp.w_acc
+    valid, pose_cost, tri_choice, none, sigma_acc = kp.valid, kp.pose_cost, kp.tri_choice, kp.none, kp.sigma_acc
+
     # 4. Near/far of every joint, chosen jointly within small groups
     # (a parent's choice changes its children's candidates), group level by level.
     overrides = overrides or {}
@@ -416,7 +459,7 @@ def lift_global(uv: np.ndarray, camera: Camera, skeleton: Skeleton, *, fps: floa
             "frames_without_solution": int(none.sum()),
             "chosen_pose_mean_cost": float(np.nanmean(pose_cost[np.arange(N), tri_choice])),
             "alternative_pose_mean_cost": [None if np.all(np.isnan(alt[:, k])) else float(np.nanmean(alt[:, k]))
-                                           for k in range(K)],
+                                           for k in range(pose_cost.shape[1])],
         },
         "accel_scale_m_per_frame2": float(sigma_acc),
         "far_choices_per_joint": {JOINT_NAMES[j]: int(c.sum()) for j, c in decisions.items()},

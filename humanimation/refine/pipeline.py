@@ -6,7 +6,7 @@ import numpy as np
 
 from ..camera import Camera
 from ..checks import require_key_triangle_seen
-from ..lift.global_choice import lift_global
+from ..lift.global_choice import choose_key_triangle, lift_global
 from ..lift.limits import trunk_frame
 from ..skeleton import JOINT_NAMES, LIMB_BONES, Skeleton, bone_key
 from .butterworth import butterworth_lowpass
@@ -71,9 +71,10 @@ SIGMA_FACTOR = 3.0
 #: where the estimate's premise holds (a camera that looks down never sees a
 #: standing leg parallel to the image: refine/proportions.py).
 CHOICE_LIMB_FACTOR = 0.97
-#: The camera counts as about level when the body's trunk, as a first round of
-#: choices places it, leans its top toward the camera by less than this (median
-#: over the sequence; :func:`view_elevation_deg`).  That median is the camera's
+#: The camera counts as about level when the body's trunk, as the choices' key
+#: triangle places it (:func:`~humanimation.lift.global_choice.choose_key_triangle`),
+#: leans its top toward the camera by less than this (median over the sequence;
+#: :func:`view_elevation_deg`).  That median is the camera's
 #: elevation plus the person's own lean: on the 8 cases it came out -15..9 deg with
 #: a level camera, -7..13 at 10 deg down, 13..23 at 20, 18..33 at 30; the Pose2Sim
 #: cameras (18-22 deg down) 5 (cam01, the subject leans away from it) and 16 (cam02).
@@ -147,26 +148,26 @@ def lift_sequence(uv: np.ndarray, camera: Camera, skeleton_prior: Skeleton, *, f
     if noise_px > SMOOTH_ABOVE_PX and fps > 2.2 * CHOICE_CUTOFF_HZ:
         uv_choose, _ = butterworth_lowpass(uv_filled, fps, cutoff_hz=CHOICE_CUTOFF_HZ)
     proportions = None
+    elevation, limb_factor = float("nan"), 1.0
+    choose_with = skeleton_prior
     if not lengths_known:
         # only a height: the proportions from the tracks (:mod:`.proportions`) before the choices
         table = skeleton_prior
         depth_m = key_triangle_depth_m(uv_choose, camera, table)
         skeleton_prior, proportions = lengths_from_projections(uv_choose, depth_m, camera, table, HEIGHT_CHAIN)
-    X0, gdiag = lift_global(uv_choose, camera, skeleton_prior, fps=fps, overrides=overrides)
-    elevation, limb_factor = float("nan"), 1.0
-    if not lengths_known:
-        # the view's elevation from these choices (NaN, no trunk anywhere: neither branch)
-        elevation = view_elevation_deg(X0)
+        choose_with = skeleton_prior
+        # the view's elevation from the key triangle the choices take (NaN, none anywhere: neither branch)
+        elevation = view_elevation_deg(choose_key_triangle(uv_choose, camera, skeleton_prior, fps=fps))
         if elevation < LEVEL_VIEW_DEG:
-            # a camera about level: the choices again with the limbs short
+            # a camera about level: the choices with the limbs short
             limb_factor = CHOICE_LIMB_FACTOR
-            X0, gdiag = lift_global(uv_choose, camera, choice_skeleton(skeleton_prior), fps=fps,
-                                    overrides=overrides)
+            choose_with = choice_skeleton(skeleton_prior)
         elif elevation >= LEVEL_VIEW_DEG:
-            # a camera that looks down: the upright bones' images are foreshortened; lengths and choices again
+            # a camera that looks down: the upright bones' images are foreshortened; the lengths again
             skeleton_prior, proportions = lengths_from_projections(uv_choose, depth_m, camera, table,
                                                                    HEIGHT_CHAIN, elevation_deg=elevation)
-            X0, gdiag = lift_global(uv_choose, camera, skeleton_prior, fps=fps, overrides=overrides)
+            choose_with = skeleton_prior
+    X0, gdiag = lift_global(uv_choose, camera, choose_with, fps=fps, overrides=overrides)
     X0, _ = interpolate_gaps(X0)
     if progress is not None:
         progress("choices", 1, 1)

@@ -74,7 +74,7 @@ KEY_SIDES = tuple(k for (p, c), k in zip(BONES, BONE_KEYS) if p in KEY_JOINTS an
 #: percentile is 1.00 of their length seen level and 0.83-0.87 seen 20 deg down,
 #: the spine's median 1.00 and 0.95 (the other bones 0.88-1.00).  Measured
 #: (benchmarks/reconstruct.py --height-only, 2 px, mean root-relative MPJPE of the 8
-#: cases, elevation from a first round of choices, applied where it reads >= 10 deg;
+#: cases, elevation from the choices' key triangle, applied where it reads >= 10 deg;
 #: none / the shanks / the shanks and the spine): 10 deg down 67.7 / 66.3 / 66.5,
 #: 20 deg down 85.7 / 78.8 / 76.6 (noise seed 1 79.0 / 76.6 / 70.7), 30 deg down
 #: 91.1 / 83.5 / 74.4; the Pose2Sim 2D reference, cam02 (reads 16 deg) 131.1 / 128.1 /
