@@ -148,17 +148,3 @@ def test_a_lost_joint_is_carried_by_its_band_only_while_the_band_looks_the_same(
     assert not tp._band_unchanged(b, covered, band)
     flat = np.full_like(frames[1], 128)
     assert not tp._band_unchanged(b, flat, band)
-
-
-def test_a_body_sliding_past_a_planted_leg_keeps_its_joints():
-    """A thigh sweeping over the other knee (tests/test_track.py's sliding body): the occluded
-    knee's band sees the occluder; it must not drag the knee's prediction along."""
-    import sys
-    from pathlib import Path
-    sys.path.insert(0, str(Path(__file__).parent))
-    from test_track import _sliding_body, annotations_from_points, run_track
-    from humanimation.track import TrackOptions
-    frames, uv = _sliding_body()
-    r = run_track(frames, annotations_from_points(uv[0], (320, 240)), options=TrackOptions())
-    err = np.linalg.norm(r.tracks.uv - uv, axis=-1)
-    assert np.nanmax(err) < 6.0          # bands without the check: the right knee 30-56 px off

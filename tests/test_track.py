@@ -524,3 +524,12 @@ def test_background_check_leaves_a_tracked_body_alone_on_a_whole_clip():
     assert not (r.status == STATUS["lost_background"]).any()
     assert np.array_equal(r.status, r_off.status)
     assert np.array_equal(r.tracks.uv, r_off.tracks.uv, equal_nan=True)
+
+
+def test_a_body_sliding_past_a_planted_leg_keeps_its_joints():
+    """A thigh sweeping over the other knee: the occluded knee's limb band
+    (humanimation.track.regions) sees the occluder; it must not drag the knee's prediction along."""
+    frames, uv = _sliding_body()
+    r = run_track(frames, annotations_from_points(uv[0], (320, 240)), options=TrackOptions())
+    err = np.linalg.norm(r.tracks.uv - uv, axis=-1)
+    assert np.nanmax(err) < 6.0          # bands without the check: the right knee 30-56 px off
