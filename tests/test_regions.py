@@ -4,9 +4,9 @@ import cv2
 import numpy as np
 import pytest
 
-from humanimation.skeleton import JOINT_INDEX
+from humanimation.skeleton import JOINT_INDEX, LIMB_BONES
 from humanimation.track.flow import FlowSettings
-from humanimation.track.regions import (LIMB_BONES, RegionSettings, apply, band_patch, fit_similarity, limb_band,
+from humanimation.track.regions import (RegionSettings, apply, band_patch, fit_similarity, limb_band,
                                         part_motions, torso_polygon)
 
 

@@ -14,7 +14,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..skeleton import NUM_JOINTS, PARENTS
+from ..skeleton import LIMB_BONES, NUM_JOINTS, PARENTS
 from .appearance import TemplateBank, ncc, search
 from .background import BackgroundSettings, background_scores, on_background
 from .constraints import SkeletonLimits, body_size_px, bone_lengths, check_step
@@ -124,7 +124,7 @@ class TrackingPass:
         self.background = background if settings.background.enabled else None
         self.bg_score = np.full(NUM_JOINTS, np.nan)
         self.key_score = np.full(NUM_JOINTS, np.nan)
-        #: per limb bone (index into regions.LIMB_BONES): its band's patch when its lower joint was last seen
+        #: per limb bone (index into LIMB_BONES): its band's patch when its lower joint was last seen
         self.band_patches: dict[int, np.ndarray] = {}
 
     def _on_background(self, j: int, img: np.ndarray, uv: np.ndarray) -> bool:
@@ -296,7 +296,7 @@ class TrackingPass:
         ``was_seen`` (16,) bool: which were seen (a limb band needs its upper joint seen)."""
         r = self.s.regions
         polygons = [regions.torso_polygon(uv_prev, r.torso_shrink)]
-        for upper, lower in regions.LIMB_BONES:
+        for upper, lower in LIMB_BONES:
             ends = r.limbs and was_seen[upper] and np.all(np.isfinite(uv_prev[[upper, lower]]))
             polygons.append(regions.limb_band(uv_prev[upper], uv_prev[lower], r) if ends else None)
         torso, *limbs = regions.part_motions(img_prev, img, polygons, r, self.s.flow, self.background_model)
@@ -304,7 +304,7 @@ class TrackingPass:
         if torso is not None and self._coherent(torso, uv_prev, members):
             for j in members:
                 self._move_with_part(j, regions.apply(torso, uv_prev[j]), r.torso_snap_px)
-        for b, ((upper, lower), band, A) in enumerate(zip(regions.LIMB_BONES, polygons[1:], limbs)):
+        for b, ((upper, lower), band, A) in enumerate(zip(LIMB_BONES, polygons[1:], limbs)):
             if A is None:
                 continue
             if was_seen[lower]:

@@ -14,7 +14,7 @@ backward, fitted by RANSAC; its joints are moved with it:
   so that it holds skin and clothes, not the arms or the background beside
   them; it carries neck, chest, abdomen, shoulders and hips
   (:data:`TORSO_MEMBERS`);
-* **limb bones** (upper arm, forearm, thigh, shank; :data:`LIMB_BONES`),
+* **limb bones** (upper arm, forearm, thigh, shank; :data:`humanimation.skeleton.LIMB_BONES`),
   parents first: a band ``limb_width`` x the bone's image length wide,
   from ``limb_start`` of the way along the bone to its end; it carries the
   bone's lower joint (elbow, wrist, knee, ankle), which is rigid with it.
@@ -50,7 +50,7 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
-from ..skeleton import JOINT_INDEX, LIMB_BONES  # LIMB_BONES: (upper, lower) joints, upper bones first
+from ..skeleton import JOINT_INDEX
 from .flow import FlowSettings, lk_forward_backward
 
 #: Torso corners, in polygon order (working-scale positions of these joints).
