@@ -54,7 +54,8 @@ def _method_parameters(method: str) -> dict:
                     "height_chain_sigma": s.HEIGHT_CHAIN_SIGMA,
                     "proportion_percentile": q.PERCENTILE, "proportion_floor": q.FLOOR,
                     "choice_limb_factor": p.CHOICE_LIMB_FACTOR, "level_view_deg": p.LEVEL_VIEW_DEG,
-                    "upright_bones": list(q.UPRIGHT_BONES)})
+                    "upright_bones": list(q.UPRIGHT_BONES), "chain_slack": p.CHAIN_SLACK,
+                    "focal_chain_tol": p.FOCAL_CHAIN_TOL})
     return out
 
 

@@ -139,8 +139,8 @@ def test_choices_take_estimated_limbs_short_and_given_lengths_as_given(walk, mon
     estimated = m.diagnostics["proportions_from_tracks"]["ratio_to_table"]
     got = seen[-1].bone_lengths_m
     table = Skeleton.from_height(walk.standing_height_m).bone_lengths_m
-    for k in ("right_hip-right_knee", "chest-abdomen"):
-        factor = CHOICE_LIMB_FACTOR if k in LIMB_BONE_KEYS else 1.0
+    for k in ("right_hip-right_knee", "chest-abdomen"):     # the slack on top, where it applied
+        factor = (CHOICE_LIMB_FACTOR if k in LIMB_BONE_KEYS else 1.0) * m.diagnostics["chain_slack"]
         assert got[k] == pytest.approx(factor * estimated[k] * table[k], rel=2e-3)
 
 
@@ -187,3 +187,73 @@ def test_a_camera_looking_down_lengthens_the_shanks_by_one_over_the_cosine(walk)
     assert _chain(down.bone_lengths_m) == pytest.approx(_chain(table.bone_lengths_m), rel=1e-6)
     up, _ = lengths_from_projections(case.uv_true, depth, case.camera, table, HEIGHT_CHAIN, elevation_deg=-20.0)
     assert up.bone_lengths_m == level.bone_lengths_m
+
+
+def test_legs_elevation_reads_the_cameras_look_down_angle(walk):
+    from humanimation.refine.pipeline import LEVEL_VIEW_DEG, legs_elevation_deg
+    level = synthesize(walk.joints_world, walk.fps, yaw_deg=30.0)
+    down = synthesize(walk.joints_world, walk.fps, yaw_deg=30.0, pitch_deg=20.0)
+    e0, e20 = legs_elevation_deg(level.joints_cam), legs_elevation_deg(down.joints_cam)
+    assert abs(e0) < 0.5 * LEVEL_VIEW_DEG               # legs swing about the vertical
+    assert e20 - e0 == pytest.approx(20.0, abs=1.0)
+    assert np.isnan(legs_elevation_deg(np.full((3, 16, 3), np.nan)))
+
+
+def test_the_reading_sample_is_about_30_hz_and_bounded():
+    from humanimation.refine.pipeline import ELEVATION_READ_FRAMES, _reading_sample
+    uv = np.arange(5000, dtype=float)[:, None, None] * np.ones((1, 16, 2))
+    sub, fps = _reading_sample(uv, 120.0)
+    assert fps == 30.0 and len(sub) == ELEVATION_READ_FRAMES
+    assert np.all(np.diff(sub[:, 0, 0]) == 4)
+    assert sub[0, 0, 0] == 4 * ((1250 - ELEVATION_READ_FRAMES) // 2)   # from the middle of the clip
+    short, fps = _reading_sample(uv[:100], 25.0)
+    assert fps == 25.0 and len(short) == 100
+
+
+def test_the_chain_slack_applies_only_when_trunk_and_legs_read_level(walk, monkeypatch):
+    import humanimation.refine.pipeline as pipeline
+    from humanimation.refine.pipeline import CHAIN_SLACK, chain_length_m
+    assert CHAIN_SLACK == pytest.approx(1.04)
+    priors = []
+    real_fit = pipeline.refine_sequence
+    monkeypatch.setattr(pipeline, "refine_sequence", lambda X0, uv, cam, sk, **kw: (priors.append(sk), real_fit(X0, uv, cam, sk, **kw))[1])
+    table = Skeleton.from_height(walk.standing_height_m)
+    level = synthesize(walk.joints_world[:60], walk.fps, yaw_deg=30.0)
+    m = reconstruct(level.tracks, camera=level.camera, height_m=walk.standing_height_m)
+    assert m.diagnostics["legs_elevation_deg"] < pipeline.LEVEL_VIEW_DEG
+    assert m.diagnostics["chain_slack"] == CHAIN_SLACK
+    assert chain_length_m(priors[-1]) == pytest.approx(CHAIN_SLACK * chain_length_m(table), rel=1e-9)
+    down = synthesize(walk.joints_world[:60], walk.fps, yaw_deg=30.0, pitch_deg=30.0)
+    m = reconstruct(down.tracks, camera=down.camera, height_m=walk.standing_height_m)
+    assert m.diagnostics["chain_slack"] == 1.0 and m.diagnostics["legs_elevation_deg"] is None
+    assert chain_length_m(priors[-1]) == pytest.approx(chain_length_m(table), rel=1e-9)
+    m = reconstruct(level.tracks, camera=level.camera, skeleton=level.skeleton)     # given lengths: as given
+    assert m.diagnostics["chain_slack"] == 1.0
+    assert priors[-1].bone_lengths_m == level.skeleton.bone_lengths_m
+
+
+def test_a_focal_estimate_that_moves_the_height_chain_is_held_at_the_default(walk, monkeypatch):
+    import humanimation.refine.pipeline as pipeline
+    from dataclasses import replace
+    from humanimation.camera import Camera
+    case = synthesize(walk.joints_world[:60], walk.fps, yaw_deg=30.0)
+    default_f = Camera.default(case.tracks.image_size).focal_px
+    m = reconstruct(case.tracks, height_m=walk.standing_height_m)              # no camera: estimated, kept
+    assert m.diagnostics["focal_estimated"] and m.diagnostics["focal_rejected"] is None
+    assert len(m.diagnostics["rounds"]) == 1
+    calls = []
+    real_fit = pipeline.refine_sequence
+
+    def drifting_fit(X0, uv, cam, sk, **kw):
+        calls.append(kw["estimate_focal"])
+        res = real_fit(X0, uv, cam, sk, **kw)
+        if kw["estimate_focal"]:       # as if the focal had traded against the size: the chain 1.2 x
+            res = replace(res, skeleton=pipeline.scaled(res.skeleton, 1.2), focal_px=0.8 * default_f)
+        return res
+    monkeypatch.setattr(pipeline, "refine_sequence", drifting_fit)
+    m = reconstruct(case.tracks, height_m=walk.standing_height_m)
+    assert calls == [True, False]
+    assert not m.diagnostics["focal_estimated"]
+    assert "held at" in m.diagnostics["focal_rejected"] and "chain 1.2" in m.diagnostics["focal_rejected"]
+    assert m.diagnostics["estimated_focal_px"] == pytest.approx(default_f)
+    assert [r["round"] for r in m.diagnostics["rounds"]] == [0, 1]

@@ -9,6 +9,8 @@ from ..checks import require_key_triangle_seen
 from ..lift.global_choice import choose_key_triangle, lift_global
 from ..lift.limits import trunk_frame
 from ..skeleton import JOINT_NAMES, LIMB_BONES, Skeleton, bone_key
+
+_J = {n: i for i, n in enumerate(JOINT_NAMES)}
 from .butterworth import butterworth_lowpass
 from .proportions import key_triangle_depth_m, lengths_from_projections
 from .sequence import HEIGHT_CHAIN, KNOWN_LENGTH_SIGMA, LENGTH_PRIOR_SIGMA, refine_sequence
@@ -84,6 +86,42 @@ CHOICE_LIMB_FACTOR = 0.97
 LEVEL_VIEW_DEG = 10.0
 #: The limb bones :data:`CHOICE_LIMB_FACTOR` applies to.
 LIMB_BONE_KEYS = tuple(bone_key(p, c) for p, c in LIMB_BONES)
+#: A standing height's bones (:data:`~.sequence.HEIGHT_CHAIN`) are this much longer
+#: than the anthropometric table stacks them for that height: their joint centres
+#: do not stand straight above each other.  Measured, the true bones over the
+#: table's for the same standing height: 1.040 / 1.039 / 1.040 (the CMU subjects of
+#: clips 02, 05, 01), 1.038 (CMU 131), 1.041 (the Pose2Sim subject).  Applied to
+#: the estimated lengths (choices and fit) only when the view reads level by the
+#: trunk *and* by the legs (:func:`legs_elevation_deg`, from a first round of
+#: choices; both below :data:`LEVEL_VIEW_DEG`): under a camera that looks down the
+#: estimate's legs come out short, its common factor then already makes the other
+#: bones too long (the Pose2Sim cam01, read level by its trunk, 5 deg, but 15 deg
+#: by its legs: bones 1.03-1.09 x the truth), and the slack compounds it.
+#: Measured (benchmarks/reconstruct.py --height-only, 2 px, mean of the 8 cases,
+#: root-relative / camera-frame mm; without / with): level 50.7 / 180 -> 49.5 / 114,
+#: noise seed 1 52.0 / 179 -> 49.8 / 110, 20 % missing 55.3 / 185 -> 53.6 / 116,
+#: 10 deg down 66.5 / 153 -> 66.7 / 143, 20 deg down unchanged (76.6); the Pose2Sim
+#: reference lifted unchanged (cam01 79 / 80, its legs read 15 deg; cam02 121).
+#: Gated by the trunk alone, cam01 went 79 / 80 -> 85 / 154.
+CHAIN_SLACK = 1.04
+#: Frames a second per reading of the legs' elevation (the first round of choices
+#: runs on the tracks taken down to about this rate, and on at most
+#: :data:`ELEVATION_READ_FRAMES` of them: a median over the clip, not a pose).
+ELEVATION_READ_HZ = 30.0
+ELEVATION_READ_FRAMES = 300
+#: Without a camera file the fit estimates the focal length, and the image ties it
+#: to the body's size (a body farther away and bigger, under a longer focal, looks
+#: the same but for perspective, which a person 4.5 m away barely shows).  The
+#: height is the only anchor of the size, so an estimate that moved the height's
+#: chain more than this (|log|; the chain's prior sigma is
+#: :data:`~.sequence.HEIGHT_CHAIN_SIGMA`, 0.02) traded the focal against the size,
+#: and the fit is made again with the focal held at the default.  Measured (no
+#: camera, height only, 2 px, with the slack above): the chain moved 1.10 and 1.23 x
+#: on the dance (focal 1 022 and 903 px for a true 1 000, default 1 088), at most
+#: 1.013 x on the other 6 cases (focal 1 066-1 104); with the camera given the
+#: dance's chain moves 1.04-1.05 x.  Mean root-relative mm: estimated 55.3 (dance
+#: 78 / 121), held everywhere 50.0, this rule 49.4 (see docs/methods.md).
+FOCAL_CHAIN_TOL = 0.08
 
 
 def view_elevation_deg(joints_cam: np.ndarray) -> float:
@@ -97,6 +135,45 @@ def view_elevation_deg(joints_cam: np.ndarray) -> float:
         return float("nan")
     u = np.median(up[ok], axis=0)
     return float(np.degrees(np.arcsin(np.clip(-u[2] / np.linalg.norm(u), -1.0, 1.0))))
+
+
+def legs_elevation_deg(joints_cam: np.ndarray) -> float:
+    """Degrees the legs of ``joints_cam`` (N, 16, 3) metres, camera frame, lean their top
+    toward the camera: the median direction from the ankles' midpoint to the hips'
+    midpoint, as an elevation (positive: seen from above).  Less of a person's own
+    lean than the trunk's (:func:`view_elevation_deg`): through a gait cycle the legs
+    swing about the vertical.  NaN when no frame has both legs."""
+    hips = 0.5 * (joints_cam[:, _J["right_hip"]] + joints_cam[:, _J["left_hip"]])
+    ankles = 0.5 * (joints_cam[:, _J["right_ankle"]] + joints_cam[:, _J["left_ankle"]])
+    v = hips - ankles
+    n = np.linalg.norm(v, axis=-1)
+    ok = np.isfinite(v).all(axis=-1) & (n > 0)
+    if not ok.any():
+        return float("nan")
+    u = np.median(v[ok] / n[ok, None], axis=0)
+    return float(np.degrees(np.arcsin(np.clip(-u[2] / np.linalg.norm(u), -1.0, 1.0))))
+
+
+def scaled(skeleton: Skeleton, factor: float) -> Skeleton:
+    """Every bone of ``skeleton`` x ``factor``."""
+    return Skeleton({k: v * factor for k, v in skeleton.bone_lengths_m.items()})
+
+
+def chain_length_m(skeleton: Skeleton) -> float:
+    """The height's chain (:data:`~.sequence.HEIGHT_CHAIN`) of ``skeleton``, metres."""
+    return float(sum(w * skeleton.bone_lengths_m[k] for k, w in HEIGHT_CHAIN.items()))
+
+
+def _reading_sample(uv: np.ndarray, fps: float) -> tuple[np.ndarray, float]:
+    """The tracks a reading of the view runs on: every s-th frame (about
+    :data:`ELEVATION_READ_HZ`), at most :data:`ELEVATION_READ_FRAMES` of them, from the
+    middle of the clip; returns them and their frame rate."""
+    step = max(1, int(round(fps / ELEVATION_READ_HZ)))
+    sub = uv[::step]
+    if len(sub) > ELEVATION_READ_FRAMES:
+        start = (len(sub) - ELEVATION_READ_FRAMES) // 2
+        sub = sub[start:start + ELEVATION_READ_FRAMES]
+    return sub, fps / step
 
 
 def choice_skeleton(estimated: Skeleton) -> Skeleton:
@@ -115,6 +192,12 @@ def estimate_noise_px(uv: np.ndarray) -> float:
     if d2.size == 0:
         return 1.0
     return float(1.4826 * np.median(d2) / np.sqrt(6.0))
+
+
+def _round_summary(i: int, res) -> dict:
+    return {"round": i, "solver": res.reason, "evaluations": res.iterations,
+            "reprojection_px": round(res.reprojection_px, 3), "focal_px": round(res.focal_px, 2),
+            "bone_length_cv": round(res.bone_cv, 5)}
 
 
 def lift_sequence(uv: np.ndarray, camera: Camera, skeleton_prior: Skeleton, *, fps: float,
@@ -148,7 +231,7 @@ def lift_sequence(uv: np.ndarray, camera: Camera, skeleton_prior: Skeleton, *, f
     if noise_px > SMOOTH_ABOVE_PX and fps > 2.2 * CHOICE_CUTOFF_HZ:
         uv_choose, _ = butterworth_lowpass(uv_filled, fps, cutoff_hz=CHOICE_CUTOFF_HZ)
     proportions = None
-    elevation, limb_factor = float("nan"), 1.0
+    elevation, legs_elevation, limb_factor, chain_slack = float("nan"), float("nan"), 1.0, 1.0
     choose_with = skeleton_prior
     if not lengths_known:
         # only a height: the proportions from the tracks (:mod:`.proportions`) before the choices
@@ -159,7 +242,14 @@ def lift_sequence(uv: np.ndarray, camera: Camera, skeleton_prior: Skeleton, *, f
         # the view's elevation from the key triangle the choices take (NaN, none anywhere: neither branch)
         elevation = view_elevation_deg(choose_key_triangle(uv_choose, camera, skeleton_prior, fps=fps))
         if elevation < LEVEL_VIEW_DEG:
-            # a camera about level: the choices with the limbs short
+            # a camera about level: the choices with the limbs short; and, when the legs
+            # read level too (a first round of choices on a sample of the frames), the
+            # height's chain with its slack
+            sample, sample_fps = _reading_sample(uv_choose, fps)
+            legs_elevation = legs_elevation_deg(lift_global(sample, camera, skeleton_prior, fps=sample_fps)[0])
+            if legs_elevation < LEVEL_VIEW_DEG:
+                chain_slack = CHAIN_SLACK
+                skeleton_prior = scaled(skeleton_prior, CHAIN_SLACK)
             limb_factor = CHOICE_LIMB_FACTOR
             choose_with = choice_skeleton(skeleton_prior)
         elif elevation >= LEVEL_VIEW_DEG:
@@ -186,10 +276,21 @@ def lift_sequence(uv: np.ndarray, camera: Camera, skeleton_prior: Skeleton, *, f
                           length_prior_sigma=KNOWN_LENGTH_SIGMA if lengths_known else LENGTH_PRIOR_SIGMA,
                           from_height=not lengths_known,
                           on_iteration=None if progress is None else (lambda i, n: progress("fit", i, n)))
+    history = [_round_summary(0, res)]
+    focal_rejected = None
+    if estimate_focal and not lengths_known:
+        drift = float(np.log(chain_length_m(res.skeleton) / chain_length_m(skeleton_prior)))
+        if abs(drift) > FOCAL_CHAIN_TOL:
+            # the focal traded against the body's size: held at the default, fitted again
+            focal_rejected = (f"the estimate ({res.focal_px:.0f} px) moved the height's chain "
+                              f"{np.exp(drift):.3f} x (more than {np.exp(FOCAL_CHAIN_TOL):.3f}): held at "
+                              f"{camera.focal_px:.0f} px")
+            estimate_focal = False
+            res = refine_sequence(X0, uv, camera, skeleton_prior, fps=fps, confidence=confidence,
+                                  sigma_px=sigma_px, estimate_focal=False, length_prior_sigma=LENGTH_PRIOR_SIGMA,
+                                  from_height=True)
+            history.append(_round_summary(1, res))
     X, skeleton, cam = res.joints_cam, res.skeleton, res.camera
-    history = [{"round": 0, "solver": res.reason, "evaluations": res.iterations,
-                "reprojection_px": round(res.reprojection_px, 3), "focal_px": round(res.focal_px, 2),
-                "bone_length_cv": round(res.bone_cv, 5)}]
     diag = {
         "estimated_noise_px": round(noise_px, 3),
         "reprojection_sigma_px": round(sigma_px, 3),
@@ -202,6 +303,9 @@ def lift_sequence(uv: np.ndarray, camera: Camera, skeleton_prior: Skeleton, *, f
         "estimated_bone_lengths_m": {k: round(v, 4) for k, v in skeleton.bone_lengths_m.items()},
         "estimated_focal_px": float(cam.focal_px),
         "focal_estimated": bool(estimate_focal),
+        "focal_rejected": focal_rejected,
+        "legs_elevation_deg": round(legs_elevation, 2) if np.isfinite(legs_elevation) else None,
+        "chain_slack": chain_slack,
         "inferred_fraction": float(inferred.mean()),
         "inferred": inferred.astype(np.int8),   # (N, 16): 1 where the joint was not seen (placed by the fit)
     }
