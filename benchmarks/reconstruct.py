@@ -8,7 +8,7 @@ key-triangle pose is wrong (its normal more than 30 degrees from the truth), the
 of joint-frames on the wrong side of their parent (where the true depth
 difference exceeds 2 cm; ``side10``: 10 cm), and frames per second.
 
-    python benchmarks/reconstruct.py [--methods seed,global] [--yaw 0,60] [--noise 0,2]
+    python benchmarks/reconstruct.py [--methods seed,global,sequence] [--yaw 0,60] [--noise 0,2]
                                      [--max-frames N] [--height-only [--height-from rest|motion]]
                                      [--no-camera] [--missing 0.2] [--seed K] [--pitch 20]
 
@@ -53,7 +53,8 @@ def key_wrong_fraction(pred, true, tol_deg=30.0) -> float:
 
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--methods", default="seed,global")
+    ap.add_argument("--methods", default="seed,global,sequence",
+                    help="comma-separated: seed (the paper), global, sequence (the default method)")
     ap.add_argument("--yaw", default="0,60")
     ap.add_argument("--noise", default="0,2")
     ap.add_argument("--missing", type=float, default=0.0, help="fraction of 2D points removed at random")

@@ -248,7 +248,7 @@ def test_a_focal_estimate_that_moves_the_height_chain_is_held_at_the_default(wal
         calls.append(kw["estimate_focal"])
         res = real_fit(X0, uv, cam, sk, **kw)
         if kw["estimate_focal"]:       # as if the focal had traded against the size: the chain 1.2 x
-            res = replace(res, skeleton=pipeline.scaled(res.skeleton, 1.2), focal_px=0.8 * default_f)
+            res = replace(res, skeleton=res.skeleton.scaled(1.2), focal_px=0.8 * default_f)
         return res
     monkeypatch.setattr(pipeline, "refine_sequence", drifting_fit)
     m = reconstruct(case.tracks, height_m=walk.standing_height_m)

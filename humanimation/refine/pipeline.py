@@ -8,9 +8,7 @@ from ..camera import Camera
 from ..checks import require_key_triangle_seen
 from ..lift.global_choice import choose_key_triangle, lift_global
 from ..lift.limits import trunk_frame
-from ..skeleton import JOINT_NAMES, LIMB_BONES, Skeleton, bone_key
-
-_J = {n: i for i, n in enumerate(JOINT_NAMES)}
+from ..skeleton import JOINT_INDEX, JOINT_NAMES, LIMB_BONES, Skeleton, bone_key
 from .butterworth import butterworth_lowpass
 from .proportions import key_triangle_depth_m, lengths_from_projections
 from .sequence import HEIGHT_CHAIN, KNOWN_LENGTH_SIGMA, LENGTH_PRIOR_SIGMA, refine_sequence
@@ -143,8 +141,8 @@ def legs_elevation_deg(joints_cam: np.ndarray) -> float:
     midpoint, as an elevation (positive: seen from above).  Less of a person's own
     lean than the trunk's (:func:`view_elevation_deg`): through a gait cycle the legs
     swing about the vertical.  NaN when no frame has both legs."""
-    hips = 0.5 * (joints_cam[:, _J["right_hip"]] + joints_cam[:, _J["left_hip"]])
-    ankles = 0.5 * (joints_cam[:, _J["right_ankle"]] + joints_cam[:, _J["left_ankle"]])
+    hips = 0.5 * (joints_cam[:, JOINT_INDEX["right_hip"]] + joints_cam[:, JOINT_INDEX["left_hip"]])
+    ankles = 0.5 * (joints_cam[:, JOINT_INDEX["right_ankle"]] + joints_cam[:, JOINT_INDEX["left_ankle"]])
     v = hips - ankles
     n = np.linalg.norm(v, axis=-1)
     ok = np.isfinite(v).all(axis=-1) & (n > 0)
@@ -152,11 +150,6 @@ def legs_elevation_deg(joints_cam: np.ndarray) -> float:
         return float("nan")
     u = np.median(v[ok] / n[ok, None], axis=0)
     return float(np.degrees(np.arcsin(np.clip(-u[2] / np.linalg.norm(u), -1.0, 1.0))))
-
-
-def scaled(skeleton: Skeleton, factor: float) -> Skeleton:
-    """Every bone of ``skeleton`` x ``factor``."""
-    return Skeleton({k: v * factor for k, v in skeleton.bone_lengths_m.items()})
 
 
 def chain_length_m(skeleton: Skeleton) -> float:
@@ -249,7 +242,7 @@ def lift_sequence(uv: np.ndarray, camera: Camera, skeleton_prior: Skeleton, *, f
             legs_elevation = legs_elevation_deg(lift_global(sample, camera, skeleton_prior, fps=sample_fps)[0])
             if legs_elevation < LEVEL_VIEW_DEG:
                 chain_slack = CHAIN_SLACK
-                skeleton_prior = scaled(skeleton_prior, CHAIN_SLACK)
+                skeleton_prior = skeleton_prior.scaled(CHAIN_SLACK)
             limb_factor = CHOICE_LIMB_FACTOR
             choose_with = choice_skeleton(skeleton_prior)
         elif elevation >= LEVEL_VIEW_DEG:
@@ -288,7 +281,8 @@ def lift_sequence(uv: np.ndarray, camera: Camera, skeleton_prior: Skeleton, *, f
             estimate_focal = False
             res = refine_sequence(X0, uv, camera, skeleton_prior, fps=fps, confidence=confidence,
                                   sigma_px=sigma_px, estimate_focal=False, length_prior_sigma=LENGTH_PRIOR_SIGMA,
-                                  from_height=True)
+                                  from_height=True,
+                                  on_iteration=None if progress is None else (lambda i, n: progress("fit", i, n)))
             history.append(_round_summary(1, res))
     X, skeleton, cam = res.joints_cam, res.skeleton, res.camera
     diag = {
