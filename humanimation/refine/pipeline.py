@@ -122,17 +122,24 @@ ELEVATION_READ_FRAMES = 300
 FOCAL_CHAIN_TOL = 0.08
 
 
+def _median_elevation_deg(up: np.ndarray) -> float:
+    """Elevation, degrees, of the median of directions ``up`` (N, 3), camera frame (any
+    length; NaN or zero rows skipped): positive when they lean their top toward the
+    camera (the camera's -z).  NaN when there is none."""
+    n = np.linalg.norm(up, axis=-1)
+    ok = np.isfinite(up).all(axis=-1) & (n > 0)
+    if not ok.any():
+        return float("nan")
+    u = np.median(up[ok] / n[ok, None], axis=0)
+    return float(np.degrees(np.arcsin(np.clip(-u[2] / np.linalg.norm(u), -1.0, 1.0))))
+
+
 def view_elevation_deg(joints_cam: np.ndarray) -> float:
     """Degrees the trunk of ``joints_cam`` (N, 16, 3) metres, camera frame, leans its top
     toward the camera: the median of its up axis (:func:`~humanimation.lift.limits.trunk_frame`)
     over the frames, as an elevation (positive: seen from above, as by a camera looking
     down at an upright person).  NaN when no frame has a trunk."""
-    _, up, _ = trunk_frame(joints_cam)
-    ok = np.isfinite(up).all(axis=-1)
-    if not ok.any():
-        return float("nan")
-    u = np.median(up[ok], axis=0)
-    return float(np.degrees(np.arcsin(np.clip(-u[2] / np.linalg.norm(u), -1.0, 1.0))))
+    return _median_elevation_deg(trunk_frame(joints_cam)[1])
 
 
 def legs_elevation_deg(joints_cam: np.ndarray) -> float:
@@ -141,15 +148,10 @@ def legs_elevation_deg(joints_cam: np.ndarray) -> float:
     midpoint, as an elevation (positive: seen from above).  Less of a person's own
     lean than the trunk's (:func:`view_elevation_deg`): through a gait cycle the legs
     swing about the vertical.  NaN when no frame has both legs."""
-    hips = 0.5 * (joints_cam[:, JOINT_INDEX["right_hip"]] + joints_cam[:, JOINT_INDEX["left_hip"]])
-    ankles = 0.5 * (joints_cam[:, JOINT_INDEX["right_ankle"]] + joints_cam[:, JOINT_INDEX["left_ankle"]])
-    v = hips - ankles
-    n = np.linalg.norm(v, axis=-1)
-    ok = np.isfinite(v).all(axis=-1) & (n > 0)
-    if not ok.any():
-        return float("nan")
-    u = np.median(v[ok] / n[ok, None], axis=0)
-    return float(np.degrees(np.arcsin(np.clip(-u[2] / np.linalg.norm(u), -1.0, 1.0))))
+    j = JOINT_INDEX
+    hips = 0.5 * (joints_cam[:, j["right_hip"]] + joints_cam[:, j["left_hip"]])
+    ankles = 0.5 * (joints_cam[:, j["right_ankle"]] + joints_cam[:, j["left_ankle"]])
+    return _median_elevation_deg(hips - ankles)
 
 
 def chain_length_m(skeleton: Skeleton) -> float:
