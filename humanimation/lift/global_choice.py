@@ -360,20 +360,24 @@ def _key_triangle_path(uv: np.ndarray, camera: Camera, skeleton: Skeleton, fps: 
     # exact 2D 32.7 -> 31.8, 2 px 50.2 -> 50.7 (noise seed 1: 50.9 -> 48.7); 20 deg down 2 px
     # 55.2 -> 49.4; height only 2 px 66.8 -> 65.5 (seed 1 68.7 -> 64.1), 20 deg down 103.9 ->
     # 96.7; no camera 67.5 -> 66.8; 20 % missing 70.5 -> 68.3.
+    # (The poses are scored together, stacked along the frames: every cost is per frame.)
     pose_cost = np.full((N, K), np.inf)
-    for k in range(K):
-        if not valid[:, k].any():
-            continue
-        Xk = np.full((N, NUM_JOINTS, 3), np.nan)
-        Xk[:, key] = P[:, k]
-        cost = np.zeros(N)
+    scored = [k for k in range(K) if valid[:, k].any()]
+    if scored:
+        M = len(scored)
+        Xk = np.full((M * N, NUM_JOINTS, 3), np.nan)
+        Xk[:, key] = np.concatenate([P[:, k] for k in scored])
+        rays_k = np.concatenate([rays] * M)
+        rows = np.arange(M * N)
+        cost = np.zeros(M * N)
         for level in GROUP_LEVELS:                 # each group's best combination, in order
             for g in level:
-                cand, unary, _ = _group_candidates(g, rays, Xk, L)
+                cand, unary, _ = _group_candidates(g, rays_k, Xk, L)
                 pick = np.argmin(unary, axis=1)
-                cost += unary[np.arange(N), pick]
-                Xk[:, list(g)] = cand[np.arange(N), pick]
-        pose_cost[:, k] = np.where(valid[:, k], cost + _tilt_cost(P[:, k]), np.inf)
+                cost += unary[rows, pick]
+                Xk[:, list(g)] = cand[rows, pick]
+        for i, k in enumerate(scored):
+            pose_cost[:, k] = np.where(valid[:, k], cost[i * N:(i + 1) * N] + _tilt_cost(P[:, k]), np.inf)
 
     # 3. One pose per frame, over the whole sequence.
     tri = np.where(valid[..., None, None], P, np.nan).reshape(N, K, 9)
