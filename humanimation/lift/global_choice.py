@@ -314,6 +314,14 @@ def _unary(viol, lengthened, L):
     return np.square(viol / LIMIT_SCALE_RAD) + np.square(lengthened / (LENGTHEN_SCALE * L))[..., None]
 
 
+#: At most this many frames (frames x poses) are scored in one stack (step 2): the
+#: stack's arrays grow with it (a group of three joints keeps 14 copies of the
+#: body), and beyond a few thousand frames stacking saves nothing.  Stacking the
+#: poses of short clips: sequence, height only, 189 / 341 / 270 -> 313 / 437 / 309
+#: frames/s at 100 / 1 000 / 10 000 frames (benchmarks/speed.py, back to back).
+POSE_BATCH_FRAMES = 40_000
+
+
 @dataclass
 class _KeyPath:
     """Steps 1-3 of the module docstring: the key triangle's pose per frame.
@@ -360,13 +368,15 @@ def _key_triangle_path(uv: np.ndarray, camera: Camera, skeleton: Skeleton, fps: 
     # exact 2D 32.7 -> 31.8, 2 px 50.2 -> 50.7 (noise seed 1: 50.9 -> 48.7); 20 deg down 2 px
     # 55.2 -> 49.4; height only 2 px 66.8 -> 65.5 (seed 1 68.7 -> 64.1), 20 deg down 103.9 ->
     # 96.7; no camera 67.5 -> 66.8; 20 % missing 70.5 -> 68.3.
-    # (The poses are scored together, stacked along the frames: every cost is per frame.)
+    # (Several poses are scored together, stacked along the frames -- every cost is per
+    # frame -- up to POSE_BATCH_FRAMES stacked frames at a time.)
     pose_cost = np.full((N, K), np.inf)
     scored = [k for k in range(K) if valid[:, k].any()]
-    if scored:
-        M = len(scored)
+    per_batch = max(1, POSE_BATCH_FRAMES // max(N, 1))
+    for batch in (scored[i:i + per_batch] for i in range(0, len(scored), per_batch)):
+        M = len(batch)
         Xk = np.full((M * N, NUM_JOINTS, 3), np.nan)
-        Xk[:, key] = np.concatenate([P[:, k] for k in scored])
+        Xk[:, key] = np.concatenate([P[:, k] for k in batch])
         rays_k = np.concatenate([rays] * M)
         rows = np.arange(M * N)
         cost = np.zeros(M * N)
@@ -376,7 +386,7 @@ def _key_triangle_path(uv: np.ndarray, camera: Camera, skeleton: Skeleton, fps: 
                 pick = np.argmin(unary, axis=1)
                 cost += unary[rows, pick]
                 Xk[:, list(g)] = cand[rows, pick]
-        for i, k in enumerate(scored):
+        for i, k in enumerate(batch):
             pose_cost[:, k] = np.where(valid[:, k], cost[i * N:(i + 1) * N] + _tilt_cost(P[:, k]), np.inf)
 
     # 3. One pose per frame, over the whole sequence.
