@@ -90,6 +90,24 @@ def test_reconstruct_writes_a_motion(tmp_path, capsys):
     assert summary_line("x.json", m).endswith("mean reprojection error nan px")
 
 
+def test_reconstruct_without_a_camera_says_which_focal_it_used(tmp_path):
+    from humanimation.commands.reconstruct import focal_line
+    from humanimation.mocap.synthetic import load_mapped_clip, shared_data_dir, synthesize
+    from humanimation.reconstruct import reconstruct
+    clip = load_mapped_clip(shared_data_dir() / "mocap" / "cmu_02_01_walk.bvh")
+    case = synthesize(clip.joints_world[:40], clip.fps, yaw_deg=30.0)
+    m = reconstruct(case.tracks, height_m=clip.standing_height_m)
+    assert m.diagnostics["focal_estimated"]
+    assert focal_line(m) == f"no camera file: focal length estimated {m.camera.focal_px:.0f} px " \
+                            "(a person is a weak ruler: give a camera file when you can)"
+    m.diagnostics.update(focal_estimated=False, focal_rejected="the estimate moved the chain")
+    assert focal_line(m) == f"no camera file: focal length held at the default {m.camera.focal_px:.0f} px: the estimate moved the chain"
+    m = reconstruct(case.tracks, camera=case.camera, height_m=clip.standing_height_m)
+    assert focal_line(m) is None
+    m = reconstruct(case.tracks, method="global", skeleton=case.skeleton)
+    assert focal_line(m) == "no camera file: focal length 1088 px, the default (0.85 x the larger image side)"
+
+
 def test_demo_writes_its_files(tmp_path, capsys):
     code = main(["demo", "-o", str(tmp_path / "d"), "--clip", "cmu-walk", "--method", "global", "--no-movie"])
     out = capsys.readouterr().out

@@ -254,6 +254,7 @@ def test_a_focal_estimate_that_moves_the_height_chain_is_held_at_the_default(wal
     m = reconstruct(case.tracks, height_m=walk.standing_height_m)
     assert calls == [True, False]
     assert not m.diagnostics["focal_estimated"]
-    assert "held at" in m.diagnostics["focal_rejected"] and "chain 1.2" in m.diagnostics["focal_rejected"]
+    assert m.diagnostics["focal_rejected"].startswith("the estimate, ")
+    assert "moved the height's chain 1.2" in m.diagnostics["focal_rejected"]
     assert m.diagnostics["estimated_focal_px"] == pytest.approx(default_f)
     assert [r["round"] for r in m.diagnostics["rounds"]] == [0, 1]

@@ -57,7 +57,25 @@ def run(args) -> int:
                              progress=bar)
     save_motion(out, motion, force=True)
     print(summary_line(out, motion), file=sys.stderr)
+    note = focal_line(motion)
+    if note:
+        print(note, file=sys.stderr)
     return 0
+
+
+def focal_line(motion) -> str | None:
+    """Without a camera file, the focal length the motion was made with and where it came
+    from (estimated by the fit, or held at the default and why); None with a camera file."""
+    d = motion.diagnostics
+    if d.get("camera") == "given":
+        return None
+    f = motion.camera.focal_px
+    if d.get("focal_rejected"):
+        return f"no camera file: focal length held at the default {f:.0f} px: {d['focal_rejected']}"
+    if d.get("focal_estimated"):
+        return f"no camera file: focal length estimated {f:.0f} px (a person is a weak ruler: give a camera file when you can)"
+    from ..camera import DEFAULT_FOCAL_FACTOR
+    return f"no camera file: focal length {f:.0f} px, the default ({DEFAULT_FOCAL_FACTOR} x the larger image side)"
 
 
 def summary_line(out, motion) -> str:

@@ -277,9 +277,8 @@ def lift_sequence(uv: np.ndarray, camera: Camera, skeleton_prior: Skeleton, *, f
         drift = float(np.log(chain_length_m(res.skeleton) / chain_length_m(skeleton_prior)))
         if abs(drift) > FOCAL_CHAIN_TOL:
             # the focal traded against the body's size: held at the default, fitted again
-            focal_rejected = (f"the estimate ({res.focal_px:.0f} px) moved the height's chain "
-                              f"{np.exp(drift):.3f} x (more than {np.exp(FOCAL_CHAIN_TOL):.3f}): held at "
-                              f"{camera.focal_px:.0f} px")
+            focal_rejected = (f"the estimate, {res.focal_px:.0f} px, moved the height's chain "
+                              f"{np.exp(drift):.3f} x (more than {np.exp(FOCAL_CHAIN_TOL):.3f} x)")
             estimate_focal = False
             res = refine_sequence(X0, uv, camera, skeleton_prior, fps=fps, confidence=confidence,
                                   sigma_px=sigma_px, estimate_focal=False, length_prior_sigma=LENGTH_PRIOR_SIGMA,
