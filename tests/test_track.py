@@ -372,7 +372,7 @@ def test_track_command_errors(scene_files, tmp_path, capsys):
     assert "does not exist" in capsys.readouterr().err
 
 
-def test_run_command_writes_tracks_motion_and_sheet(scene_files, tmp_path):
+def test_run_command_writes_tracks_motion_and_sheet(scene_files, tmp_path, capsys):
     pytest.importorskip("humanimation.reconstruct", reason="reconstruct (the lead's) is not in this tree yet")
     render = pytest.importorskip("humanimation.render", reason="render is not in this tree yet")
     if not hasattr(render, "render_contact_sheet"):
@@ -385,6 +385,7 @@ def test_run_command_writes_tracks_motion_and_sheet(scene_files, tmp_path):
     motion = json.loads((out / "motion.json").read_text())
     assert motion["format"] == "humanimation/motion@1" and len(motion["joints_cam"]) == 24
     assert cv2.imread(str(out / "sheet.png")) is not None
+    assert "no camera file: focal length" in capsys.readouterr().err     # which focal it used
 
 
 # ---- synthetic body video with exact ground truth -----------------------------------------------
