@@ -40,19 +40,22 @@ def _lower_band(A, n: int, max_kd: int) -> np.ndarray:
     """Lower band storage (kd + 1, n) of a symmetric sparse matrix: ``ab[i - j, j] = A[i, j]``.
 
     kd is the matrix's own half-bandwidth, at most ``max_kd`` (else ValueError).
+    Duplicate entries are summed, as in the sparse matrix itself, without sorting its
+    indices first (a product of sparse matrices comes unsorted, and sorting its 10 M
+    entries took most of this function's time at 10 000 frames).
     """
     A = A.tocsr()                                    # (a product of sparse matrices already is)
-    A.sum_duplicates()                               # no-op when canonical, as products are
     rows = np.repeat(np.arange(n), np.diff(A.indptr))
-    lower = rows >= A.indices
-    r, c, v = rows[lower], A.indices[lower], A.data[lower]
-    kd = int(np.max(r - c)) if r.size else 0
+    d = rows - A.indices
+    lower = d >= 0
+    d, c, v = d[lower], A.indices[lower], A.data[lower]
+    kd = int(np.max(d)) if d.size else 0
     if kd > max_kd:
         raise ValueError(f"matrix half-bandwidth {kd} exceeds {max_kd}: "
                          "the unknowns are not ordered frame by frame")
-    ab = np.zeros((kd + 1, n), order="F")          # LAPACK's layout: no copy on the way in
-    ab[r - c, c] = v
-    return ab
+    # LAPACK's layout (Fortran order: no copy on the way in); entry [d, c] at d + (kd + 1) c
+    flat = np.bincount(d + (kd + 1) * c.astype(np.int64), weights=v, minlength=(kd + 1) * n)
+    return flat.reshape((kd + 1, n), order="F")
 
 
 def _band_cholesky(ab):
