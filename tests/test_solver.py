@@ -62,3 +62,18 @@ def test_banded_lm_refuses_unknowns_out_of_frame_order():
     with pytest.raises(ValueError, match="not ordered frame by frame"):
         solve_banded_lm(lambda x: (J @ x - b, J), np.zeros(P), local_order=shuffled,
                         global_idx=np.arange(nl, P), bandwidth=17)
+
+
+def test_sequence_jacobian_structure_is_in_column_major_order():
+    from humanimation.camera import Camera
+    from humanimation.refine import sequence as sq
+    from humanimation.skeleton import Skeleton
+    uv = np.random.default_rng(0).uniform(300, 700, (7, 16, 2))
+    p = sq._Problem(uv, np.ones((7, 16)), Camera.from_focal(1000, (1280, 720)), Skeleton.from_height(1.7),
+                    30.0, 2.0, True, sq.ACCEL_M_S2, 0.1, True)
+    order = np.lexsort((p.rows, p.cols))                      # by column, then row
+    assert np.array_equal(p.csc_order, order)
+    assert np.array_equal(p.csc_indices, p.rows[order])
+    assert p.csc_indptr[-1] == len(p.rows) and np.all(np.diff(p.csc_indptr) >= 0)
+    J = p._csc(np.arange(len(p.rows), dtype=float) + 1)      # each value lands at its own (row, col)
+    assert J[p.rows[5], p.cols[5]] == 6.0 and J[p.rows[-1], p.cols[-1]] == len(p.rows)

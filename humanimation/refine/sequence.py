@@ -246,12 +246,17 @@ class _Problem:
         self.rows = np.concatenate(rows)
         self.cols = np.concatenate(cols)
         # the Jacobian's entries in column-major (CSC) order, found once: each
-        # evaluation then only permutes its values (no sort, no duplicate search)
-        self.csc_order = np.lexsort((self.rows, self.cols))
-        if np.any((np.diff(self.cols[self.csc_order]) == 0) & (np.diff(self.rows[self.csc_order]) == 0)):
+        # evaluation then only permutes its values (no sort, no duplicate search).
+        # scipy's conversion sorts each column's few rows (no global sort): the
+        # entries' own numbers ride along as the values and come out as the order.
+        nnz = len(self.rows)
+        order = sp.coo_matrix((np.arange(nnz, dtype=float), (self.rows, self.cols)),
+                              shape=(self.n_res, self.n_params)).tocsc()
+        if order.nnz != nnz:
             raise AssertionError("the Jacobian structure lists an entry twice")
-        self.csc_indices = self.rows[self.csc_order].astype(np.int32)
-        self.csc_indptr = np.concatenate([[0], np.cumsum(np.bincount(self.cols, minlength=self.n_params))]).astype(np.int32)
+        self.csc_order = order.data.astype(np.int64)
+        self.csc_indices = order.indices.astype(np.int32)
+        self.csc_indptr = order.indptr.astype(np.int32)
 
     def _csc(self, vals):
         """The Jacobian (n_res, n_params) from its values in structure order."""
