@@ -41,8 +41,9 @@ def _lower_band(A, n: int, max_kd: int) -> np.ndarray:
 
     kd is the matrix's own half-bandwidth, at most ``max_kd`` (else ValueError).
     Duplicate entries are summed, as in the sparse matrix itself, without sorting its
-    indices first (a product of sparse matrices comes unsorted, and sorting its 10 M
-    entries took most of this function's time at 10 000 frames).
+    indices first (a product of sparse matrices comes unsorted; sorting its 10 M entries
+    took about a quarter of this function's time at 10 000 frames: 5.7 -> 4.2 s CPU over
+    one fit).
     """
     A = A.tocsr()                                    # (a product of sparse matrices already is)
     rows = np.repeat(np.arange(n), np.diff(A.indptr))
