@@ -213,7 +213,7 @@ def test_the_reading_sample_is_about_30_hz_and_bounded():
 def test_the_chain_slack_applies_only_when_trunk_and_legs_read_level(walk, monkeypatch):
     import humanimation.refine.pipeline as pipeline
     from humanimation.refine.pipeline import CHAIN_SLACK, chain_length_m
-    assert CHAIN_SLACK == pytest.approx(1.04)
+    assert CHAIN_SLACK == pytest.approx(1.03)
     priors = []
     real_fit = pipeline.refine_sequence
     monkeypatch.setattr(pipeline, "refine_sequence", lambda X0, uv, cam, sk, **kw: (priors.append(sk), real_fit(X0, uv, cam, sk, **kw))[1])

@@ -84,24 +84,28 @@ CHOICE_LIMB_FACTOR = 0.97
 LEVEL_VIEW_DEG = 10.0
 #: The limb bones :data:`CHOICE_LIMB_FACTOR` applies to.
 LIMB_BONE_KEYS = tuple(bone_key(p, c) for p, c in LIMB_BONES)
-#: A standing height's bones (:data:`~.sequence.HEIGHT_CHAIN`) are this much longer
-#: than the anthropometric table stacks them for that height: their joint centres
-#: do not stand straight above each other.  Measured, the true bones over the
-#: table's for the same standing height: 1.040 / 1.039 / 1.040 (the CMU subjects of
-#: clips 02, 05, 01), 1.038 (CMU 131), 1.041 (the Pose2Sim subject).  Applied to
-#: the estimated lengths (choices and fit) only when the view reads level by the
-#: trunk *and* by the legs (:func:`legs_elevation_deg`, from a first round of
-#: choices; both below :data:`LEVEL_VIEW_DEG`): under a camera that looks down the
-#: estimate's legs come out short, its common factor then already makes the other
-#: bones too long (the Pose2Sim cam01, read level by its trunk, 5 deg, but 15 deg
-#: by its legs: bones 1.03-1.09 x the truth), and the slack compounds it.
-#: Measured (benchmarks/reconstruct.py --height-only, 2 px, mean of the 8 cases,
-#: root-relative / camera-frame mm; without / with): level 50.7 / 180 -> 49.5 / 114,
-#: noise seed 1 52.0 / 179 -> 49.8 / 110, 20 % missing 55.3 / 185 -> 53.6 / 116,
-#: 10 deg down 66.5 / 153 -> 66.7 / 143, 20 deg down unchanged (76.6); the Pose2Sim
-#: reference lifted unchanged (cam01 79 / 80, its legs read 15 deg; cam02 121).
-#: Gated by the trunk alone, cam01 went 79 / 80 -> 85 / 154.
-CHAIN_SLACK = 1.04
+#: The estimated lengths are taken this much longer (choices and fit) when the
+#: view reads level by the trunk *and* by the legs (:func:`legs_elevation_deg`,
+#: from a first round of choices; both below :data:`LEVEL_VIEW_DEG`).  A standing
+#: height's bones (:data:`~.sequence.HEIGHT_CHAIN`) are 1.04 x what the
+#: anthropometric table stacks for that height -- their joint centres do not stand
+#: straight above each other: 1.037-1.044 on the 7 shared CMU clips' rigs, 1.041
+#: for the Pose2Sim subject -- but the estimate (refine/proportions.py) is already
+#: a little long on some motions, so the value is the one that did best over all 7
+#: clips (yaw 0 / 60, 2 px, noise seeds 0 and 1; root-relative / camera-frame mm,
+#: slack 1.00 / 1.02 / 1.03 / 1.04): the benchmark's 4 clips 50.7 / 180, 49.3 /
+#: 126, 49.0 / 114, 49.5 / 114 (seed 1: 52.0 / 179, 50.2 / 127, 49.5 / 113,
+#: 49.8 / 110); the 3 ASF/AMC clips (charleston, lambada, zombie; no other rule
+#: was measured on them) 75.6 / 116, 78.2 / 85, 78.4 / 96, 79.1 / 121 (seed 1:
+#: 79.4 / 120, 78.3 / 89, 79.1 / 102, 80.0 / 129) -- root-relative within the
+#: choices' chaos, camera frame best at 1.02-1.03 over both sets.  The gate: under
+#: a camera that looks down the estimate's legs come out short, its common factor
+#: then already makes the other bones too long (the Pose2Sim cam01, read level by
+#: its trunk, 5 deg, but 15 deg by its legs: bones 1.03-1.09 x the truth); gated by
+#: the trunk alone, cam01 went 79 / 80 -> 85 / 154 mm (at 1.04).  With the gate
+#: the Pose2Sim reference lifted is unchanged (cam01 79, cam02 121), and so are 20
+#: and 30 deg down.
+CHAIN_SLACK = 1.03
 #: Frames a second per reading of the legs' elevation (the first round of choices
 #: runs on the tracks taken down to about this rate, and on at most
 #: :data:`ELEVATION_READ_FRAMES` of them: a median over the clip, not a pose).
@@ -114,11 +118,12 @@ ELEVATION_READ_FRAMES = 300
 #: chain more than this (|log|; the chain's prior sigma is
 #: :data:`~.sequence.HEIGHT_CHAIN_SIGMA`, 0.02) traded the focal against the size,
 #: and the fit is made again with the focal held at the default.  Measured (no
-#: camera, height only, 2 px, with the slack above): the chain moved 1.10 and 1.23 x
+#: camera, height only, 2 px, with a slack of 1.04): the chain moved 1.10 and 1.23 x
 #: on the dance (focal 1 022 and 903 px for a true 1 000, default 1 088), at most
 #: 1.013 x on the other 6 cases (focal 1 066-1 104); with the camera given the
 #: dance's chain moves 1.04-1.05 x.  Mean root-relative mm: estimated 55.3 (dance
-#: 78 / 121), held everywhere 50.0, this rule 49.4 (see docs/methods.md).
+#: 78 / 121), held everywhere 50.0, this rule 49.4; with the slack at 1.03, 49.2
+#: (noise seed 1: 49.7); no slack, 53.5 -> 50.6 (docs/methods.md).
 FOCAL_CHAIN_TOL = 0.08
 
 
