@@ -11,11 +11,16 @@ difference exceeds 2 cm; ``side10``: 10 cm), and frames per second.
     python benchmarks/reconstruct.py [--methods seed,global,sequence] [--yaw 0,60] [--noise 0,2]
                                      [--max-frames N] [--height-only [--height-from rest|motion]]
                                      [--no-camera] [--missing 0.2] [--seed K] [--pitch 20]
+                                     [--clips bvh|asfamc|all]
 
 ``--height-only`` gives the subject's standing height from the rig's rest
 pose (docs/mocap.md, "Standing height") instead of the exact bone lengths.
 ``--pitch P`` raises the camera to look down at the subject by P degrees
 (0, level, by default; lab and surveillance cameras look down 10-30).
+``--clips asfamc`` measures on the three CMU ASF/AMC clips instead (charleston,
+lambada, zombie walk: the learned pose prior's training clips, but no other rule
+was measured on them -- a check that a change is not tuned to the four BVH clips
+the issues' targets are set on); ``--clips all`` on all seven.
 
 Not a test: numbers are for the issue notes.
 """
@@ -34,7 +39,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 from humanimation.errors import InputError  # noqa: E402
 from humanimation.metrics import (mpjpe_mm, procrustes_mpjpe_mm, root_relative_mpjpe_mm,  # noqa: E402
                                   wrong_side_fraction)
-from humanimation.mocap.synthetic import load_mapped_clip, shared_clip_paths, synthesize  # noqa: E402
+from humanimation.mocap.synthetic import load_mapped_clip, shared_clip_paths, shared_data_dir, synthesize  # noqa: E402
 from humanimation.reconstruct import reconstruct  # noqa: E402
 from humanimation.skeleton import KEY_JOINTS  # noqa: E402
 
@@ -69,12 +74,19 @@ def main(argv=None):
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--pitch", type=float, default=0.0,
                     help="camera looks down at the subject by this many degrees (default 0: level)")
+    ap.add_argument("--clips", choices=("bvh", "asfamc", "all"), default="bvh",
+                    help="the four shared BVH clips (default: the issues' targets), the three ASF/AMC ones, or all")
     args = ap.parse_args(argv)
     methods = args.methods.split(",")
+    paths = []
+    if args.clips in ("bvh", "all"):
+        paths += shared_clip_paths()
+    if args.clips in ("asfamc", "all"):
+        paths += sorted((shared_data_dir() / "mocap" / "asfamc").glob("*.amc"))
     print(f"{'clip':<32} {'yaw':>4} {'noise':>5} {'method':<8} {'MPJPE':>7} {'rootrel':>7} {'PA':>6} "
           f"{'keywrong':>8} {'side':>6} {'fps':>8} {'side10':>6}")
     rows = []
-    for path in shared_clip_paths():
+    for path in paths:
         frames = slice(0, args.max_frames) if args.max_frames else None
         mapped = load_mapped_clip(path)
         joints_world, fps = mapped.joints_world, mapped.fps
