@@ -11,6 +11,7 @@ from humanimation.lift.limits import violation
 from humanimation.lift.overrides import parse_overrides
 from humanimation.metrics import procrustes_mpjpe_mm, root_relative_mpjpe_mm
 from humanimation.mocap.synthetic import load_clip, shared_data_dir, synthesize
+from humanimation.refine import pipeline
 from humanimation.reconstruct import reconstruct
 from humanimation.refine.butterworth import butterworth_lowpass
 from humanimation.refine.sequence import MAX_ITER, _Problem
@@ -206,6 +207,12 @@ def test_sequence_without_key_triangle_is_an_input_error(walk):
     assert np.isnan(m.joints_cam[:, JOINT_INDEX["left_wrist"]]).all()
     assert np.isfinite(m.joints_cam[:, JOINT_INDEX["right_wrist"]]).all()
     assert "left_wrist" in m.diagnostics["global_choice"]["refinement_skipped"]
+    # with only a height, the view's readings are reported on this path too (docs/formats.md)
+    m = reconstruct(Tracks(uv, case.tracks.image_size, fps), camera=case.camera, height_m=1.7)
+    assert "left_wrist" in m.diagnostics["global_choice"]["refinement_skipped"]
+    assert {"view_elevation_deg", "legs_elevation_deg", "choice_limb_factor", "chain_slack",
+            "focal_rejected"} <= set(m.diagnostics)
+    assert m.diagnostics["chain_slack"] in (1.0, pipeline.CHAIN_SLACK)
 
 
 def test_progress_reports_the_choices_then_each_fit_iteration():

@@ -194,6 +194,15 @@ def estimate_noise_px(uv: np.ndarray) -> float:
     return float(1.4826 * np.median(d2) / np.sqrt(6.0))
 
 
+def _view_diagnostics(elevation: float, legs_elevation: float, limb_factor: float, chain_slack: float) -> dict:
+    """What the view's readings decided (docs/formats.md): the readings in degrees (None where
+    not read) and the factors applied."""
+    def deg(a):
+        return round(a, 2) if np.isfinite(a) else None
+    return {"view_elevation_deg": deg(elevation), "legs_elevation_deg": deg(legs_elevation),
+            "choice_limb_factor": limb_factor, "chain_slack": chain_slack}
+
+
 def _round_summary(i: int, res) -> dict:
     return {"round": i, "solver": res.reason, "evaluations": res.iterations,
             "reprojection_px": round(res.reprojection_px, 3), "focal_px": round(res.focal_px, 2),
@@ -269,6 +278,7 @@ def lift_sequence(uv: np.ndarray, camera: Camera, skeleton_prior: Skeleton, *, f
         gdiag["refinement_skipped"] = f"joints never placed in any frame: {', '.join(never)}"
         return X0, {"global_choice": gdiag, "estimated_noise_px": round(noise_px, 3),
                     "inferred_fraction": float(inferred.mean()), "focal_estimated": False,
+                    "focal_rejected": None, **_view_diagnostics(elevation, legs_elevation, limb_factor, chain_slack),
                     "estimated_bone_lengths_m": dict(skeleton_prior.bone_lengths_m),
                     "estimated_focal_px": float(camera.focal_px)}, skeleton_prior, camera
     res = refine_sequence(X0, uv, camera, skeleton_prior, fps=fps, confidence=confidence, sigma_px=sigma_px,
@@ -298,14 +308,11 @@ def lift_sequence(uv: np.ndarray, camera: Camera, skeleton_prior: Skeleton, *, f
         "rounds": history,
         "global_choice": gdiag,
         "proportions_from_tracks": proportions,
-        "view_elevation_deg": round(elevation, 2) if np.isfinite(elevation) else None,
-        "choice_limb_factor": limb_factor,
+        **_view_diagnostics(elevation, legs_elevation, limb_factor, chain_slack),
         "estimated_bone_lengths_m": {k: round(v, 4) for k, v in skeleton.bone_lengths_m.items()},
         "estimated_focal_px": float(cam.focal_px),
         "focal_estimated": bool(estimate_focal),
         "focal_rejected": focal_rejected,
-        "legs_elevation_deg": round(legs_elevation, 2) if np.isfinite(legs_elevation) else None,
-        "chain_slack": chain_slack,
         "inferred_fraction": float(inferred.mean()),
         "inferred": inferred.astype(np.int8),   # (N, 16): 1 where the joint was not seen (placed by the fit)
     }
