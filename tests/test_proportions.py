@@ -212,7 +212,8 @@ def test_the_reading_sample_is_about_30_hz_and_bounded():
 
 def test_the_chain_slack_applies_only_when_trunk_and_legs_read_level(walk, monkeypatch):
     import humanimation.refine.pipeline as pipeline
-    from humanimation.refine.pipeline import CHAIN_SLACK, chain_length_m
+    from humanimation.refine.pipeline import CHAIN_SLACK
+    from humanimation.refine.sequence import chain_length_m
     assert CHAIN_SLACK == pytest.approx(1.03)
     priors = []
     real_fit = pipeline.refine_sequence
@@ -222,11 +223,11 @@ def test_the_chain_slack_applies_only_when_trunk_and_legs_read_level(walk, monke
     m = reconstruct(level.tracks, camera=level.camera, height_m=walk.standing_height_m)
     assert m.diagnostics["legs_elevation_deg"] < pipeline.LEVEL_VIEW_DEG
     assert m.diagnostics["chain_slack"] == CHAIN_SLACK
-    assert chain_length_m(priors[-1]) == pytest.approx(CHAIN_SLACK * chain_length_m(table), rel=1e-9)
+    assert chain_length_m(priors[-1].bone_lengths_m) == pytest.approx(CHAIN_SLACK * chain_length_m(table.bone_lengths_m), rel=1e-9)
     down = synthesize(walk.joints_world[:60], walk.fps, yaw_deg=30.0, pitch_deg=30.0)
     m = reconstruct(down.tracks, camera=down.camera, height_m=walk.standing_height_m)
     assert m.diagnostics["chain_slack"] == 1.0 and m.diagnostics["legs_elevation_deg"] is None
-    assert chain_length_m(priors[-1]) == pytest.approx(chain_length_m(table), rel=1e-9)
+    assert chain_length_m(priors[-1].bone_lengths_m) == pytest.approx(chain_length_m(table.bone_lengths_m), rel=1e-9)
     m = reconstruct(level.tracks, camera=level.camera, skeleton=level.skeleton)     # given lengths: as given
     assert m.diagnostics["chain_slack"] == 1.0
     assert priors[-1].bone_lengths_m == level.skeleton.bone_lengths_m

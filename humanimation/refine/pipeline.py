@@ -11,7 +11,7 @@ from ..lift.limits import trunk_frame
 from ..skeleton import JOINT_INDEX, JOINT_NAMES, LIMB_BONES, Skeleton, bone_key
 from .butterworth import butterworth_lowpass
 from .proportions import key_triangle_depth_m, lengths_from_projections
-from .sequence import HEIGHT_CHAIN, KNOWN_LENGTH_SIGMA, LENGTH_PRIOR_SIGMA, refine_sequence
+from .sequence import HEIGHT_CHAIN, KNOWN_LENGTH_SIGMA, LENGTH_PRIOR_SIGMA, chain_length_m, refine_sequence
 
 #: Floor on the reprojection sigma, pixels (tracks are never better than this).
 MIN_SIGMA_PX = 0.5
@@ -159,11 +159,6 @@ def legs_elevation_deg(joints_cam: np.ndarray) -> float:
     return _median_elevation_deg(hips - ankles)
 
 
-def chain_length_m(skeleton: Skeleton) -> float:
-    """The height's chain (:data:`~.sequence.HEIGHT_CHAIN`) of ``skeleton``, metres."""
-    return float(sum(w * skeleton.bone_lengths_m[k] for k, w in HEIGHT_CHAIN.items()))
-
-
 def _reading_sample(uv: np.ndarray, fps: float) -> tuple[np.ndarray, float]:
     """The tracks a reading of the view runs on: every s-th frame (about
     :data:`ELEVATION_READ_HZ`), at most :data:`ELEVATION_READ_FRAMES` of them, from the
@@ -281,24 +276,24 @@ def lift_sequence(uv: np.ndarray, camera: Camera, skeleton_prior: Skeleton, *, f
                     "focal_rejected": None, **_view_diagnostics(elevation, legs_elevation, limb_factor, chain_slack),
                     "estimated_bone_lengths_m": dict(skeleton_prior.bone_lengths_m),
                     "estimated_focal_px": float(camera.focal_px)}, skeleton_prior, camera
-    res = refine_sequence(X0, uv, camera, skeleton_prior, fps=fps, confidence=confidence, sigma_px=sigma_px,
-                          estimate_focal=estimate_focal,
-                          length_prior_sigma=KNOWN_LENGTH_SIGMA if lengths_known else LENGTH_PRIOR_SIGMA,
-                          from_height=not lengths_known,
-                          on_iteration=None if progress is None else (lambda i, n: progress("fit", i, n)))
+    def fit(with_focal: bool):
+        return refine_sequence(X0, uv, camera, skeleton_prior, fps=fps, confidence=confidence, sigma_px=sigma_px,
+                               estimate_focal=with_focal,
+                               length_prior_sigma=KNOWN_LENGTH_SIGMA if lengths_known else LENGTH_PRIOR_SIGMA,
+                               from_height=not lengths_known,
+                               on_iteration=None if progress is None else (lambda i, n: progress("fit", i, n)))
+
+    res = fit(estimate_focal)
     history = [_round_summary(0, res)]
     focal_rejected = None
     if estimate_focal and not lengths_known:
-        drift = float(np.log(chain_length_m(res.skeleton) / chain_length_m(skeleton_prior)))
+        drift = float(np.log(chain_length_m(res.skeleton.bone_lengths_m) / chain_length_m(skeleton_prior.bone_lengths_m)))
         if abs(drift) > FOCAL_CHAIN_TOL:
             # the focal traded against the body's size: held at the default, fitted again
             focal_rejected = (f"the estimate, {res.focal_px:.0f} px, moved the height's chain "
                               f"{np.exp(drift):.3f} x (more than {np.exp(FOCAL_CHAIN_TOL):.3f} x)")
             estimate_focal = False
-            res = refine_sequence(X0, uv, camera, skeleton_prior, fps=fps, confidence=confidence,
-                                  sigma_px=sigma_px, estimate_focal=False, length_prior_sigma=LENGTH_PRIOR_SIGMA,
-                                  from_height=True,
-                                  on_iteration=None if progress is None else (lambda i, n: progress("fit", i, n)))
+            res = fit(False)
             history.append(_round_summary(1, res))
     X, skeleton, cam = res.joints_cam, res.skeleton, res.camera
     diag = {

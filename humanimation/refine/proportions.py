@@ -35,7 +35,7 @@ import numpy as np
 from ..calibrate.p3p import key_triangle_poses
 from ..camera import Camera
 from ..skeleton import BONE_KEYS, BONES, KEY_JOINTS, Skeleton
-from .sequence import TRUNK_BONES
+from .sequence import TRUNK_BONES, chain_length_m
 
 #: The percentile of a bone's image length x depth / focal taken as its length.
 PERCENTILE = 80.0
@@ -138,7 +138,7 @@ def lengths_from_projections(uv: np.ndarray, depth_m: np.ndarray, camera: Camera
     frontal = (all(np.isfinite(seen[b]) for b in KEY_SIDES) and seen[width] >= FRONTAL_WIDTH * L0[width])
     # the key triangle: the tracks' when seen from the front, else the table's shape
     unit.update({b: seen[b] if frontal else L0[b] for b in KEY_SIDES})
-    k = sum(w * L0[b] for b, w in chain.items()) / sum(w * unit[b] for b, w in chain.items())
+    k = chain_length_m(L0, chain) / chain_length_m(unit, chain)
     out = {b: k * unit[b] for b in BONE_KEYS}
     diag = {"scale": float(k), "elevation_deg": float(elevation_deg),
             "ratio_to_table": {b: round(out[b] / L0[b], 3) for b in BONE_KEYS},
