@@ -4,7 +4,10 @@ import numpy as np
 import pytest
 import scipy.sparse as sp
 
-from humanimation.refine.solver import _lower_band, solve_banded_lm
+from scipy.linalg import solve_triangular
+from scipy.linalg.lapack import dpbtrf
+
+from humanimation.refine.solver import _band_forward, _lower_band, solve_banded_lm
 
 
 def _chain_problem(n_frames=40, per_frame=6, n_global=3, seed=0):
@@ -42,6 +45,25 @@ def test_lower_band_storage_and_bandwidth_check():
     np.testing.assert_array_equal(ab[2, :2], [2, 3])
     with pytest.raises(ValueError, match="half-bandwidth 2 exceeds 1"):
         _lower_band(A, 4, max_kd=1)
+
+
+@pytest.mark.parametrize("n, block", [(50, 8), (53, 7), (41, 20), (30, 3), (30, 64)])
+def test_band_forward_in_blocks_matches_a_dense_triangular_solve(n, block):
+    """Solved a block at a time (blocks longer than the band, a last block shorter than it,
+    a block asked shorter than the band, or one block), L^-1 rhs is the dense triangular solve's."""
+    kd = 6
+    rng = np.random.default_rng(1)
+    ab = np.asfortranarray(rng.normal(size=(kd + 1, n)) * 0.2)
+    ab[0] = 2.0 + rng.random(n)
+    L, info = dpbtrf(ab, lower=1)
+    assert info == 0
+    dense = np.zeros((n, n))
+    for d in range(kd + 1):
+        idx = np.arange(n - d)
+        dense[idx + d, idx] = L[d, :n - d]
+    rhs = rng.normal(size=(n, 4))
+    y = _band_forward(L, rhs, block=block)
+    np.testing.assert_allclose(y, solve_triangular(dense, rhs, lower=True), rtol=1e-12, atol=1e-12)
 
 
 def test_banded_lm_solves_a_linear_problem_like_dense_least_squares():

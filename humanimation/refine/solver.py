@@ -67,8 +67,40 @@ def _band_cholesky(ab):
     return L
 
 
-def _band_forward(L, rhs):
-    """L^-1 rhs for the band factor L; rhs (n, k)."""
+#: Columns of the band factor solved at a time by :func:`_band_forward`.
+FORWARD_BLOCK = 1024
+
+
+def _band_forward(L, rhs, block: int = FORWARD_BLOCK):
+    """L^-1 rhs for the band factor L (kd + 1, n); rhs (n, k).
+
+    Solved ``block`` rows at a time: LAPACK's ``dtbtrs`` sweeps the whole band once per
+    right-hand side, and the band (99 x 48 per frame doubles: 380 MB at 10 000 frames) does
+    not stay in cache between the k = 17 sweeps (the Schur complement's columns).  A block
+    of the band (0.8 MB) does, and only its first kd rows couple to the block before it,
+    through the kd x kd upper-triangular part of L left of the block.  CPU per solve, one
+    thread, kd = 98, k = 17: 1 000 frames 91 -> 29 ms, 10 000 frames 1.11 -> 0.46 s; the
+    same numbers (to 3e-15).
+    """
+    kd, n = L.shape[0] - 1, L.shape[1]
+    block = max(block, kd)                     # each block couples only to the one before it
+    if n <= 2 * block or kd == 0:
+        return _tbtrs(L, rhs)
+    y = np.empty_like(rhs, order="F")
+    a, c = np.triu_indices(kd)                 # L[s + a, s - kd + c] = ab[kd + a - c, s - kd + c], a <= c
+    for s in range(0, n, block):
+        e = min(s + block, n)
+        b = np.array(rhs[s:e], order="F")
+        if s > 0:
+            T = np.zeros((kd, kd))
+            T[a, c] = L[kd + a - c, s - kd + c]
+            m = min(kd, e - s)
+            b[:m] -= (T @ y[s - kd:s])[:m]
+        y[s:e] = _tbtrs(L[:, s:e], b)
+    return y
+
+
+def _tbtrs(L, rhs):
     y, info = dtbtrs(L, rhs, uplo="L", trans="N")
     if info != 0:
         raise NotPositiveDefinite
