@@ -35,13 +35,13 @@ def candidates_for(joint: int, rays: np.ndarray, joints_cam: np.ndarray, length_
     """
     rs = ray_sphere.intersect(rays[:, joint], joints_cam[:, PARENTS[joint]], length_m)
     cand = np.stack([rs.near_cam, rs.far_cam], axis=1)
-    viol = np.stack([violation(joint, cand[:, k], joints_cam) for k in (0, 1)], axis=1)
+    viol = violation(joint, cand, joints_cam[:, None])       # both candidates, one trunk frame
     return cand, rs, viol
 
 
 def posture_costs(joint: int, cand: np.ndarray, joints_cam: np.ndarray) -> np.ndarray:
     """(N, 2) soft posture cost of both candidates (:func:`.limits.posture_cost`)."""
-    return np.stack([posture_cost(joint, cand[:, k], joints_cam) for k in (0, 1)], axis=1)
+    return posture_cost(joint, cand, joints_cam[:, None])
 
 
 def expand(rays: np.ndarray, joints_cam: np.ndarray, parent_lengths_m: np.ndarray, choose,
