@@ -143,3 +143,17 @@ def test_planted_feet_keep_the_hops_crouch(monkeypatch):
     monkeypatch.setattr(gc, "ANKLE_SPEED_M_S", 0.0)
     without = err()
     assert with_feet < 35 and without > 60
+
+
+def test_lift_global_with_a_given_key_triangle_path_is_the_same_and_leaves_it_alone(dance):
+    """The pipeline hands lift_global the key triangle it already chose (a clip short
+    enough to be its own reading sample): same joints, and the path is not written into."""
+    case = dance
+    uv = case.tracks.uv
+    path = gc.key_triangle_path(uv, case.camera, case.skeleton, 30.0)
+    before = path.X.copy()
+    X_given, _ = gc.lift_global(uv, case.camera, case.skeleton, fps=30.0, key_path=path)
+    X_alone, _ = gc.lift_global(uv, case.camera, case.skeleton, fps=30.0)
+    np.testing.assert_array_equal(X_given, X_alone)
+    np.testing.assert_array_equal(path.X, before)
+    assert np.isfinite(X_given).all() and np.isnan(before[:, 0]).all()     # the path holds the triangle only

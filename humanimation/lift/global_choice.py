@@ -323,7 +323,7 @@ POSE_BATCH_FRAMES = 40_000
 
 
 @dataclass
-class _KeyPath:
+class KeyTrianglePath:
     """Steps 1-3 of the module docstring: the key triangle's pose per frame.
 
     X : (N, 16, 3) metres, camera frame, NaN but the key triangle's joints;
@@ -344,8 +344,8 @@ class _KeyPath:
     w_acc: float
 
 
-def _key_triangle_path(uv: np.ndarray, camera: Camera, skeleton: Skeleton, fps: float) -> _KeyPath:
-    """Steps 1-3 of the module docstring on tracks ``uv`` (N, 16, 2) pixels (:class:`_KeyPath`)."""
+def key_triangle_path(uv: np.ndarray, camera: Camera, skeleton: Skeleton, fps: float) -> KeyTrianglePath:
+    """Steps 1-3 of the module docstring on tracks ``uv`` (N, 16, 2) pixels (:class:`KeyTrianglePath`)."""
     N = uv.shape[0]
     rays = camera.rays(uv)
     L = skeleton.parent_lengths()
@@ -399,7 +399,7 @@ def _key_triangle_path(uv: np.ndarray, camera: Camera, skeleton: Skeleton, fps: 
     X[:, key] = P[np.arange(N), tri_choice]
     X[none] = np.nan
 
-    return _KeyPath(X, rays, L, valid, pose_cost, tri_choice, none, float(sigma_acc), float(w_acc))
+    return KeyTrianglePath(X, rays, L, valid, pose_cost, tri_choice, none, float(sigma_acc), float(w_acc))
 
 
 def choose_key_triangle(uv: np.ndarray, camera: Camera, skeleton: Skeleton, *, fps: float = 30.0) -> np.ndarray:
@@ -408,11 +408,11 @@ def choose_key_triangle(uv: np.ndarray, camera: Camera, skeleton: Skeleton, *, f
     uv : (N, 16, 2) pixels, NaN for missing.  Returns (N, 16, 3) metres, camera frame:
     the right shoulder, left shoulder and chest placed, every other joint NaN.
     """
-    return _key_triangle_path(np.asarray(uv, dtype=float), camera, skeleton, fps).X
+    return key_triangle_path(np.asarray(uv, dtype=float), camera, skeleton, fps).X
 
 
 def lift_global(uv: np.ndarray, camera: Camera, skeleton: Skeleton, *, fps: float = 30.0,
-                overrides: dict | None = None) -> tuple[np.ndarray, dict]:
+                overrides: dict | None = None, key_path: KeyTrianglePath | None = None) -> tuple[np.ndarray, dict]:
     """3D joints with sequence-wide choices.
 
     Parameters
@@ -420,13 +420,15 @@ def lift_global(uv: np.ndarray, camera: Camera, skeleton: Skeleton, *, fps: floa
     uv : (N, 16, 2) pixels, NaN for missing; camera; skeleton (metres)
     fps : frames per second (sets the acceleration scale)
     overrides : {(frame, joint): 0 near | 1 far}
+    key_path : :func:`key_triangle_path` of these same arguments, when the caller
+        already has it (not recomputed; not modified)
 
     Returns joints_cam (N, 16, 3) metres, camera frame, and diagnostics.
     """
     uv = np.asarray(uv, dtype=float)
     N = uv.shape[0]
-    kp = _key_triangle_path(uv, camera, skeleton, fps)
-    X, rays, L, w_acc = kp.X, kp.rays, kp.L, kp.w_acc
+    kp = key_triangle_path(uv, camera, skeleton, fps) if key_path is None else key_path
+    X, rays, L, w_acc = kp.X.copy(), kp.rays, kp.L, kp.w_acc
     valid, pose_cost, tri_choice, none, sigma_acc = kp.valid, kp.pose_cost, kp.tri_choice, kp.none, kp.sigma_acc
 
     # 4. Near/far of every joint, chosen jointly within small groups

@@ -6,7 +6,7 @@ import numpy as np
 
 from ..camera import Camera
 from ..checks import require_key_triangle_seen
-from ..lift.global_choice import choose_key_triangle, lift_global
+from ..lift.global_choice import key_triangle_path, lift_global
 from ..lift.limits import trunk_frame
 from ..skeleton import JOINT_INDEX, JOINT_NAMES, LIMB_BONES, Skeleton, bone_key
 from .butterworth import butterworth_lowpass
@@ -72,7 +72,7 @@ SIGMA_FACTOR = 3.0
 #: standing leg parallel to the image: refine/proportions.py).
 CHOICE_LIMB_FACTOR = 0.97
 #: The camera counts as about level when the body's trunk, as the choices' key
-#: triangle places it (:func:`~humanimation.lift.global_choice.choose_key_triangle`),
+#: triangle places it (:func:`~humanimation.lift.global_choice.key_triangle_path`),
 #: leans its top toward the camera by less than this (median over the sequence;
 #: :func:`view_elevation_deg`).  That median is the camera's
 #: elevation plus the person's own lean: on the 8 cases it came out -15..9 deg with
@@ -244,13 +244,16 @@ def lift_sequence(uv: np.ndarray, camera: Camera, skeleton_prior: Skeleton, *, f
         skeleton_prior, proportions = lengths_from_projections(uv_choose, depth_m, camera, table, HEIGHT_CHAIN)
         choose_with = skeleton_prior
         # the view's elevation from the key triangle the choices take (NaN, none anywhere: neither branch)
-        elevation = view_elevation_deg(choose_key_triangle(uv_choose, camera, skeleton_prior, fps=fps))
+        key_path = key_triangle_path(uv_choose, camera, skeleton_prior, fps)
+        elevation = view_elevation_deg(key_path.X)
         if elevation < LEVEL_VIEW_DEG:
             # a camera about level: the choices with the limbs short; and, when the legs
             # read level too (a first round of choices on a sample of the frames), the
             # height's chain with its slack
             sample, sample_fps = _reading_sample(uv_choose, fps)
-            legs_elevation = legs_elevation_deg(lift_global(sample, camera, skeleton_prior, fps=sample_fps)[0])
+            whole = len(sample) == len(uv_choose)          # the sample is the clip: its key triangle is known
+            legs_elevation = legs_elevation_deg(lift_global(sample, camera, skeleton_prior, fps=sample_fps,
+                                                            key_path=key_path if whole else None)[0])
             if legs_elevation < LEVEL_VIEW_DEG:
                 chain_slack = CHAIN_SLACK
                 skeleton_prior = skeleton_prior.scaled(CHAIN_SLACK)
