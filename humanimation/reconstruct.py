@@ -45,7 +45,7 @@ def _method_parameters(method: str) -> dict:
         from .refine import pipeline as p
         from .refine import proportions as q
         from .refine import sequence as s
-        out.update({"bone_sigma": s.BONE_SIGMA, "key_and_trunk_sigma": s.KEY_SIGMA,
+        out.update({"bone_sigma": s.BONE_SIGMA, "key_and_trunk_sigma": s.KEY_SIGMA, "spine_sigma": s.SPINE_SIGMA,
                     "length_prior_sigma": s.LENGTH_PRIOR_SIGMA, "trunk_prior_sigma": s.TRUNK_PRIOR_SIGMA,
                     "known_length_sigma": s.KNOWN_LENGTH_SIGMA, "symmetry_sigma": s.SYMMETRY_SIGMA,
                     "focal_prior_sigma": s.FOCAL_PRIOR_SIGMA, "accel_m_s2": s.ACCEL_M_S2,

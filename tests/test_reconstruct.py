@@ -268,3 +268,27 @@ def test_acceleration_scale_follows_the_whole_body_not_one_bone():
     assert prob.body_scale(few)[0] == pytest.approx(S0)
     S, dlogS = prob.body_scale(g0 + np.linspace(0, 0.15, len(g0)))
     assert dlogS.sum() == pytest.approx(1.0) and np.count_nonzero(dlogS) == 2    # the two middle bones
+
+
+def test_a_flexing_spine_is_fitted_without_bending_the_body(monkeypatch):
+    """The shared dance's chest-abdomen distance runs 0.120-0.193 m.  Held as constant
+    as the trunk's other bones (KEY_SIGMA), the fit brought the whole body ~15 cm toward
+    the camera to keep it short; with the spine's own looser SPINE_SIGMA it does not
+    (exact 2D, exact median lengths, 400 frames: camera frame 143 -> 97 mm, root-relative
+    61 -> 54)."""
+    from humanimation.metrics import mpjpe_mm
+    from humanimation.refine import sequence as seq
+
+    X, fps = load_clip(shared_data_dir() / "mocap/cmu_05_06_dance.bvh", frames=slice(0, 400))
+    case = synthesize(X, fps, yaw_deg=0, noise_px=0.0, rng=0)
+    spine = np.linalg.norm(case.joints_cam[:, JOINT_INDEX["chest"]] - case.joints_cam[:, JOINT_INDEX["abdomen"]], axis=-1)
+    assert np.percentile(spine, 95) > 1.4 * np.median(spine)          # the premise: it flexes
+    errors = {}
+    for name in ("KEY_SIGMA", "SPINE_SIGMA"):
+        sigmas = seq.BONE_SIGMAS.copy()
+        sigmas[seq.BONE_KEYS.index("chest-abdomen")] = getattr(seq, name)
+        monkeypatch.setattr(seq, "BONE_SIGMAS", sigmas)
+        m = reconstruct(case.tracks, camera=case.camera, skeleton=case.skeleton)
+        errors[name] = (mpjpe_mm(m.joints_cam, case.joints_cam), root_relative_mpjpe_mm(m.joints_cam, case.joints_cam))
+    assert errors["SPINE_SIGMA"][0] < errors["KEY_SIGMA"][0] - 30
+    assert errors["SPINE_SIGMA"][1] < errors["KEY_SIGMA"][1] - 4

@@ -16,7 +16,8 @@ Residuals (each divided by its scale, so all are dimensionless)
   are missing get only a weak ``e / MISSING_SIGMA_PX`` pull;
 * bone-length constancy ``(|X_c - X_p| / L - 1) / sigma`` with
   ``BONE_SIGMA`` for limbs, a looser ``KEY_SIGMA`` for the key triangle's
-  sides and the trunk (real shoulders shrug);
+  sides and the trunk (real shoulders shrug), the loosest ``SPINE_SIGMA``
+  for the spine (chest -> abdomen: it flexes);
 * smoothness: each joint's acceleration ``X[t+1] - 2 X[t] + X[t-1]``
   divided by ``S * accel_sigma`` with ``S`` the body's own scale (the
   prior's scale times exp(median change of log bone length):
@@ -49,6 +50,19 @@ from .solver import solve_banded_lm
 
 BONE_SIGMA = 0.01
 KEY_SIGMA = 0.04
+#: The spine's bone (chest -> abdomen) is not rigid: the spine flexes and extends
+#: between the two points, and its length over time is only loosely constant
+#: (relative sigma of its frame-to-frame length, against BONE_SIGMA for a limb and
+#: KEY_SIGMA for the key triangle's sides and the other trunk bones).  On the shared
+#: dance the chest-abdomen distance runs 0.120-0.193 m (median 0.121, cv 18 %); held
+#: at KEY_SIGMA it bent the whole body toward the camera to keep the spine short.
+#: Measured (benchmarks/reconstruct.py, mean root-relative mm of the 8 cases, exact
+#: 2D and lengths) with 0.04 / 0.08 / 0.15 / 0.25 / 0.4: 27.4 / 26.2 / 24.1 / 24.6 /
+#: 24.5 (dance yaw 0 and 60: 61.3 / 74.8 -> 53.7 / 60.0 at 0.15); within 0.1 mm
+#: elsewhere: 2 px lengths 40.7 -> 40.8, height only 2 px 49.0 -> 49.1, the ASF/AMC
+#: clips exact 21.8 -> 21.9 and height only 78.4 -> 78.9, the Pose2Sim 2D reference
+#: lifted 79.4 / 121.4 -> 80.0 / 121.9.
+SPINE_SIGMA = 0.15
 TRUNK_BONES = ("chest-abdomen", "neck-head", "chest-neck")
 LENGTH_PRIOR_SIGMA = 0.10      # limb lengths from a height and anthropometric fractions
 #: trunk points are defined differently by every rig and annotator (where is the
@@ -107,8 +121,9 @@ SYMMETRIC_PAIRS = np.array([(b, BONE_KEYS.index(k.replace("right_", "left_"))) f
                             if "right_" in k and "left_" not in k])
 BONE_P = np.array([p for p, _ in BONES])
 BONE_C = np.array([c for _, c in BONES])
-BONE_SIGMAS = np.array([KEY_SIGMA if (k.startswith("chest-right_shoulder") or k.startswith("chest-left_shoulder")
-                                      or k == "right_shoulder-left_shoulder" or k in TRUNK_BONES)
+BONE_SIGMAS = np.array([SPINE_SIGMA if k == "chest-abdomen"
+                        else KEY_SIGMA if (k.startswith("chest-right_shoulder") or k.startswith("chest-left_shoulder")
+                                           or k == "right_shoulder-left_shoulder" or k in TRUNK_BONES)
                         else BONE_SIGMA for k in BONE_KEYS])
 
 
