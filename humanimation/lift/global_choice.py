@@ -402,15 +402,6 @@ def key_triangle_path(uv: np.ndarray, camera: Camera, skeleton: Skeleton, fps: f
     return KeyTrianglePath(X, rays, L, valid, pose_cost, tri_choice, none, float(sigma_acc), float(w_acc))
 
 
-def choose_key_triangle(uv: np.ndarray, camera: Camera, skeleton: Skeleton, *, fps: float = 30.0) -> np.ndarray:
-    """The key triangle as :func:`lift_global` chooses it (its steps 1-3), without the rest.
-
-    uv : (N, 16, 2) pixels, NaN for missing.  Returns (N, 16, 3) metres, camera frame:
-    the right shoulder, left shoulder and chest placed, every other joint NaN.
-    """
-    return key_triangle_path(np.asarray(uv, dtype=float), camera, skeleton, fps).X
-
-
 def lift_global(uv: np.ndarray, camera: Camera, skeleton: Skeleton, *, fps: float = 30.0,
                 overrides: dict | None = None, key_path: KeyTrianglePath | None = None) -> tuple[np.ndarray, dict]:
     """3D joints with sequence-wide choices.

@@ -58,10 +58,11 @@ KEY_SIGMA = 0.04
 #: at KEY_SIGMA it bent the whole body toward the camera to keep the spine short.
 #: Measured (benchmarks/reconstruct.py, mean root-relative mm of the 8 cases, exact
 #: 2D and lengths) with 0.04 / 0.08 / 0.15 / 0.25 / 0.4: 27.4 / 26.2 / 24.1 / 24.6 /
-#: 24.5 (dance yaw 0 and 60: 61.3 / 74.8 -> 53.7 / 60.0 at 0.15); within 0.1 mm
-#: elsewhere: 2 px lengths 40.7 -> 40.8, height only 2 px 49.0 -> 49.1, the ASF/AMC
-#: clips exact 21.8 -> 21.9 and height only 78.4 -> 78.9, the Pose2Sim 2D reference
-#: lifted 79.4 / 121.4 -> 80.0 / 121.9.
+#: 24.5 (dance yaw 0 and 60: 61.3 / 74.8 -> 53.7 / 60.0 at 0.15).  Under noise it is
+#: within the benchmark's spread (about +-1 mm): 2 px lengths 40.7 -> 40.8, height
+#: only 2 px 49.0 -> 49.1, no camera 49.2 -> 49.6, 20 % missing 53.5 -> 52.8; the
+#: ASF/AMC clips exact 21.8 -> 21.9, height only 78.4 -> 78.9; the Pose2Sim 2D
+#: reference lifted 79.4 / 121.4 -> 80.0 / 121.9 (docs/methods.md, session 9).
 SPINE_SIGMA = 0.15
 TRUNK_BONES = ("chest-abdomen", "neck-head", "chest-neck")
 LENGTH_PRIOR_SIGMA = 0.10      # limb lengths from a height and anthropometric fractions
