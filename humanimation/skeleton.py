@@ -79,6 +79,8 @@ BONES: tuple[tuple[int, int], ...] = tuple(
     (PARENTS[j], j) for j in range(NUM_JOINTS) if PARENTS[j] >= 0
 ) + (KEY_EDGE,)
 BONE_KEYS: tuple[str, ...] = tuple(bone_key(p, c) for p, c in BONES)
+#: The key triangle's three sides, as bone keys (both ends in :data:`KEY_JOINTS`).
+KEY_SIDES: tuple[str, ...] = tuple(k for (p, c), k in zip(BONES, BONE_KEYS) if p in KEY_JOINTS and c in KEY_JOINTS)
 #: The limb bones (parent, child): upper arms, forearms, thighs, shanks, each upper
 #: bone before the lower one of its limb (right arm, left arm, right leg, left leg).
 LIMB_BONES: tuple[tuple[int, int], ...] = tuple(

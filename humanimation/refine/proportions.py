@@ -34,7 +34,7 @@ import numpy as np
 
 from ..calibrate.p3p import key_triangle_poses
 from ..camera import Camera
-from ..skeleton import BONE_KEYS, BONES, KEY_JOINTS, Skeleton
+from ..skeleton import BONE_KEYS, BONES, KEY_JOINTS, KEY_SIDES, Skeleton
 from .sequence import TRUNK_BONES, chain_length_m
 
 #: The percentile of a bone's image length x depth / focal taken as its length.
@@ -64,7 +64,6 @@ TRUNK_PERCENTILE = 50.0
 #: 75.3 / 73.5.  Choosing by the choices' pose cost or the fit's reprojection
 #: error was tried: neither tells the two apart.
 FRONTAL_WIDTH = 0.97
-KEY_SIDES = tuple(k for (p, c), k in zip(BONES, BONE_KEYS) if p in KEY_JOINTS and c in KEY_JOINTS)
 #: The bones that stay near vertical while a person is upright: the shanks through
 #: stance and swing (the thighs swing through the image plane, the shanks hardly)
 #: and the spine (chest-abdomen).  A camera that looks down at an upright person by

@@ -45,7 +45,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from ..camera import Camera
-from ..skeleton import BONE_KEYS, BONES, NUM_JOINTS, Skeleton
+from ..skeleton import BONE_KEYS, BONES, KEY_SIDES, NUM_JOINTS, Skeleton
 from .solver import solve_banded_lm
 
 BONE_SIGMA = 0.01
@@ -122,9 +122,7 @@ SYMMETRIC_PAIRS = np.array([(b, BONE_KEYS.index(k.replace("right_", "left_"))) f
                             if "right_" in k and "left_" not in k])
 BONE_P = np.array([p for p, _ in BONES])
 BONE_C = np.array([c for _, c in BONES])
-BONE_SIGMAS = np.array([SPINE_SIGMA if k == "chest-abdomen"
-                        else KEY_SIGMA if (k.startswith("chest-right_shoulder") or k.startswith("chest-left_shoulder")
-                                           or k == "right_shoulder-left_shoulder" or k in TRUNK_BONES)
+BONE_SIGMAS = np.array([SPINE_SIGMA if k == "chest-abdomen" else KEY_SIGMA if k in KEY_SIDES or k in TRUNK_BONES
                         else BONE_SIGMA for k in BONE_KEYS])
 
 

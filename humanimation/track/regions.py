@@ -58,6 +58,8 @@ TORSO_CORNERS: tuple[int, ...] = tuple(JOINT_INDEX[n] for n in ("right_shoulder"
 #: Joints moved with the torso.
 TORSO_MEMBERS: tuple[int, ...] = tuple(JOINT_INDEX[n] for n in (
     "neck", "chest", "abdomen", "right_shoulder", "left_shoulder", "right_hip", "left_hip"))
+
+
 @dataclass(frozen=True)
 class RegionSettings:
     """How parts are followed (working-scale pixels).
