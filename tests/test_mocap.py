@@ -779,3 +779,24 @@ def test_synth_pitch_is_written_and_checked(tmp_path, capsys):
     err = _synth_error(capsys, [str(CLIPS["cmu_02_01_walk.bvh"]), "-o", str(tmp_path / "bad"), "--pitch", "95"])
     assert "pitch_deg must be a number of degrees between -80 and 80" in err
     assert not (tmp_path / "bad").exists()
+
+
+def test_synthetic_glitches_are_recorded_and_off_by_default():
+    X, fps = load_clip(shared_data_dir() / "mocap/cmu_02_01_walk.bvh", frames=slice(0, 100))
+    plain = synthesize(X, fps, noise_px=1.0, rng=4)
+    assert not plain.glitched.any()
+    case = synthesize(X, fps, noise_px=1.0, glitch_frac=0.02, rng=4)
+    moved = np.linalg.norm(case.tracks.uv - plain.tracks.uv, axis=-1) > 0
+    assert case.glitched.any() and np.array_equal(moved, case.glitched)   # the same noise; only glitches differ
+    # every glitched point is on its mirror joint (a left/right swap) or 40-150 px off
+    from humanimation.skeleton import MIRROR_PAIRS
+    mirror = {**dict(MIRROR_PAIRS), **{l: r for r, l in MIRROR_PAIRS}}
+    kinds = []
+    for t, j in np.argwhere(case.glitched):
+        off = np.linalg.norm(case.tracks.uv[t, j] - plain.tracks.uv[t, j])
+        swapped = j in mirror and np.allclose(case.tracks.uv[t, j], plain.tracks.uv[t, mirror[j]])
+        assert swapped or 40 <= off <= 150
+        kinds.append(swapped)
+    assert 0 < np.mean(kinds) < 1                                   # both kinds occur
+    with pytest.raises(InputError, match="glitch_frac"):
+        synthesize(X, fps, glitch_frac=1.5)

@@ -292,3 +292,30 @@ def test_a_flexing_spine_is_fitted_without_bending_the_body(monkeypatch):
         errors[name] = (mpjpe_mm(m.joints_cam, case.joints_cam), root_relative_mpjpe_mm(m.joints_cam, case.joints_cam))
     assert errors["SPINE_SIGMA"][0] < errors["KEY_SIGMA"][0] - 30
     assert errors["SPINE_SIGMA"][1] < errors["KEY_SIGMA"][1] - 4
+
+
+def test_glitches_are_lifted_as_missing_points(walk, monkeypatch):
+    """Detector-like glitches (1 % of the points start one: a left/right swap or a
+    40-150 px jump for 1-3 frames) bend the body when lifted as they are; found
+    (refine/tracks2d.py) and lifted as missing, the error is that of clean tracks
+    (measured on this case: 20.8 mm, clean 21.0, glitches lifted 67.9)."""
+    from humanimation.refine import tracks2d
+
+    X, fps = walk
+    case = synthesize(X, fps, yaw_deg=60, noise_px=2.0, glitch_frac=0.01, rng=0)
+    clean = synthesize(X, fps, yaw_deg=60, noise_px=2.0, rng=0)
+    m = reconstruct(case.tracks, camera=case.camera, skeleton=case.skeleton)
+    found = np.array(m.diagnostics["inferred"], bool) & case.tracks.visible()
+    assert m.diagnostics["glitches"]["points"] == found.sum() > 0
+    assert not (found & ~case.glitched).any()                         # nothing else taken
+    far = case.glitched & (np.linalg.norm(case.tracks.uv - case.uv_true, axis=-1) > 60)
+    assert (found & far).sum() >= 0.9 * far.sum()                     # the glitches that matter found
+    on = root_relative_mpjpe_mm(m.joints_cam, case.joints_cam)
+    base = root_relative_mpjpe_mm(reconstruct(clean.tracks, camera=clean.camera, skeleton=clean.skeleton).joints_cam,
+                                  clean.joints_cam)
+    monkeypatch.setattr(pipeline, "find_glitches", lambda uv, fps, noise_px=None: tracks2d.Glitches(
+        np.zeros(uv.shape[:2], bool), float("nan"), 0, "off"))
+    off = root_relative_mpjpe_mm(reconstruct(case.tracks, camera=case.camera, skeleton=case.skeleton).joints_cam,
+                                 case.joints_cam)
+    assert on < base + 5.0
+    assert off > on + 20.0

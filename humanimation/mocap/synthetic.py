@@ -26,7 +26,7 @@ import numpy as np
 from ..camera import Camera
 from ..errors import InputError
 from ..io import Tracks
-from ..skeleton import JOINT_INDEX, NUM_JOINTS, Skeleton, bone_lengths_from_joints
+from ..skeleton import JOINT_INDEX, MIRROR_PAIRS, NUM_JOINTS, Skeleton, bone_lengths_from_joints
 from .asf import read_asf_amc
 from .bvh import read_bvh
 from .rigs import MappedClip, map_clip
@@ -45,6 +45,11 @@ SHARED_DATA_ENV = "HUMANIMATION_SHARED_DATA"
 #: No joint may come closer than this to the camera plane (z-depth, metres);
 #: the camera is pushed back along its axis until none does.
 MIN_DEPTH_M = 0.5
+#: Glitches (``synthesize(glitch_frac=...)``): each lasts this many frames (inclusive range) ...
+GLITCH_FRAMES = (1, 3)
+#: ... and is, at even odds, a left/right swap (the point marked on its mirror joint; joints
+#: without one always take the offset) or an offset of this many pixels in a random direction.
+GLITCH_OFFSET_PX = (40.0, 150.0)
 
 _UP = np.array([0.0, 1.0, 0.0])
 
@@ -146,6 +151,8 @@ class SyntheticCase:
         the image (pixel centres -0.5 .. W-0.5, -0.5 .. H-0.5).  Points outside
         are still given in ``tracks``; a caller who wants them unseen removes them.
     pitch_deg : how far the camera looks down at the target, degrees (0 = level)
+    glitched : array, shape (N, 16), bool: the points ``synthesize(glitch_frac=...)`` made
+        glitches (all False without)
     """
 
     tracks: Tracks
@@ -164,6 +171,7 @@ class SyntheticCase:
     pushed_back_m: float
     in_image: np.ndarray
     pitch_deg: float = 0.0
+    glitched: np.ndarray | None = None
 
     def placement(self) -> dict:
         """The camera placement as JSON-ready numbers."""
@@ -214,8 +222,28 @@ def facing_direction(joints_world: np.ndarray) -> tuple[np.ndarray, int]:
     return f / np.linalg.norm(f), t
 
 
+def _add_glitches(uv: np.ndarray, frac: float, rng: np.random.Generator) -> np.ndarray:
+    """Glitches into ``uv`` (N, 16, 2) pixels, in place (see :func:`synthesize`); returns
+    the (N, 16) mask of the points changed."""
+    mirror = {}
+    for r, l in MIRROR_PAIRS:
+        mirror[r], mirror[l] = l, r
+    clean = uv.copy()
+    N = len(uv)
+    glitched = np.zeros(uv.shape[:2], dtype=bool)
+    for t, j in np.argwhere(rng.random(uv.shape[:2]) < frac):
+        span = slice(t, min(N, t + int(rng.integers(GLITCH_FRAMES[0], GLITCH_FRAMES[1] + 1))))
+        if j in mirror and rng.random() < 0.5:
+            uv[span, j] = clean[span, mirror[j]]
+        else:
+            angle = rng.uniform(0.0, 2 * np.pi)
+            uv[span, j] = clean[span, j] + rng.uniform(*GLITCH_OFFSET_PX) * np.array([np.cos(angle), np.sin(angle)])
+        glitched[span, j] = True
+    return glitched
+
+
 def synthesize(joints_world, fps, *, yaw_deg=0.0, pitch_deg=0.0, distance_m=4.5, focal_px=1000.0, image_size=(1280, 720),
-               noise_px=0.0, missing_frac=0.0, rng=None) -> SyntheticCase:
+               noise_px=0.0, missing_frac=0.0, glitch_frac=0.0, rng=None) -> SyntheticCase:
     """Put a mocap clip in front of a virtual camera and make its 2D tracks.
 
     Parameters
@@ -234,6 +262,8 @@ def synthesize(joints_world, fps, *, yaw_deg=0.0, pitch_deg=0.0, distance_m=4.5,
     image_size : (width, height), pixels; the principal point is at the centre
     noise_px : standard deviation of Gaussian noise added to each pixel coordinate
     missing_frac : fraction of the N x 16 points removed at random (NaN, confidence 0)
+    glitch_frac : fraction of the N x 16 points where a glitch starts, as a detector makes
+        them (:data:`GLITCH_FRAMES`, :data:`GLITCH_OFFSET_PX`); recorded in ``glitched``
     rng : seed or Generator, normalised with ``np.random.default_rng``
 
     Returns
@@ -257,6 +287,8 @@ def synthesize(joints_world, fps, *, yaw_deg=0.0, pitch_deg=0.0, distance_m=4.5,
         raise InputError(f"noise_px must be a non-negative number of pixels, got {noise_px!r}")
     if not _real(missing_frac) or not 0 <= missing_frac <= 1:
         raise InputError(f"missing_frac must be a fraction between 0 and 1, got {missing_frac!r}")
+    if not _real(glitch_frac) or not 0 <= glitch_frac <= 1:
+        raise InputError(f"glitch_frac must be a fraction between 0 and 1, got {glitch_frac!r}")
     try:
         w, h = (int(v) for v in image_size)
     except (TypeError, ValueError):
@@ -290,6 +322,7 @@ def synthesize(joints_world, fps, *, yaw_deg=0.0, pitch_deg=0.0, distance_m=4.5,
     uv = uv_true.copy()
     if noise_px > 0:
         uv += rng.normal(0.0, noise_px, size=uv.shape)
+    glitched = _add_glitches(uv, float(glitch_frac), rng) if glitch_frac > 0 else np.zeros(uv.shape[:2], bool)
     confidence = np.ones(uv.shape[:2])
     n_missing = int(round(float(missing_frac) * confidence.size))
     if n_missing:
@@ -304,5 +337,5 @@ def synthesize(joints_world, fps, *, yaw_deg=0.0, pitch_deg=0.0, distance_m=4.5,
         yaw_deg=float(yaw_deg), distance_m=distance_m + pushed, pushed_back_m=pushed,
         in_image=((uv_true[..., 0] >= -0.5) & (uv_true[..., 0] <= w - 0.5)
                   & (uv_true[..., 1] >= -0.5) & (uv_true[..., 1] <= h - 0.5)),
-        pitch_deg=float(pitch_deg),
+        pitch_deg=float(pitch_deg), glitched=glitched,
     )

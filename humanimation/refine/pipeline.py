@@ -12,6 +12,7 @@ from ..skeleton import JOINT_INDEX, JOINT_NAMES, LIMB_BONES, Skeleton, bone_key
 from .butterworth import butterworth_lowpass
 from .proportions import key_triangle_depth_m, lengths_from_projections
 from .sequence import HEIGHT_CHAIN, KNOWN_LENGTH_SIGMA, LENGTH_PRIOR_SIGMA, chain_length_m, refine_sequence
+from .tracks2d import estimate_noise_px, find_glitches, interpolate_gaps
 
 #: Floor on the reprojection sigma, pixels (tracks are never better than this).
 MIN_SIGMA_PX = 0.5
@@ -19,25 +20,6 @@ MIN_SIGMA_PX = 0.5
 #: CHOICE_CUTOFF_HZ (Butterworth, zero lag) before the near/far choices.
 SMOOTH_ABOVE_PX = 0.5
 CHOICE_CUTOFF_HZ = 6.0
-
-
-def interpolate_gaps(a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Fill NaN gaps along axis 0 of ``a`` (N, J, D) linearly per joint; edges take the nearest value.
-
-    Returns the filled array and the (N, J) mask of filled entries.  A joint
-    that is never finite stays NaN.
-    """
-    out = np.array(a, dtype=float)
-    N = out.shape[0]
-    bad = ~np.isfinite(out).all(axis=-1)
-    t = np.arange(N)
-    for j in range(out.shape[1]):
-        ok = ~bad[:, j]
-        if ok.all() or not ok.any():
-            continue
-        for d in range(out.shape[2]):
-            out[bad[:, j], j, d] = np.interp(t[bad[:, j]], t[ok], out[ok, j, d])
-    return out, bad
 
 
 #: The fit's reprojection sigma, as a multiple of the tracks' estimated white
@@ -177,18 +159,6 @@ def choice_skeleton(estimated: Skeleton) -> Skeleton:
                      for k, v in estimated.bone_lengths_m.items()})
 
 
-def estimate_noise_px(uv: np.ndarray) -> float:
-    """2D noise of tracks, pixels: the robust spread of each coordinate's second
-    difference over time, ``1.4826 * median |d2 uv| / sqrt(6)`` (white noise of
-    std s gives second differences of std sqrt(6) s; the motion itself adds
-    little at video rates, so this slightly overestimates).  NaN-safe."""
-    d2 = uv[2:] - 2 * uv[1:-1] + uv[:-2]
-    d2 = np.abs(d2[np.isfinite(d2)])
-    if d2.size == 0:
-        return 1.0
-    return float(1.4826 * np.median(d2) / np.sqrt(6.0))
-
-
 def _view_diagnostics(elevation: float, legs_elevation: float, limb_factor: float, chain_slack: float) -> dict:
     """What the view's readings decided (docs/formats.md): the readings in degrees (None where
     not read) and the factors applied."""
@@ -223,6 +193,10 @@ def lift_sequence(uv: np.ndarray, camera: Camera, skeleton_prior: Skeleton, *, f
     uv = np.asarray(uv, dtype=float)
     require_key_triangle_seen(uv)
     noise_px = estimate_noise_px(uv)
+    # glitches (points off their track for a few frames) are lifted as missing points
+    glitches = find_glitches(uv, fps, noise_px)
+    if glitches.mask.any():
+        uv = np.where(glitches.mask[..., None], np.nan, uv)
     if sigma_px is None:
         sigma_px = max(SIGMA_FACTOR * noise_px, MIN_SIGMA_PX)
     uv_filled, inferred = interpolate_gaps(uv)
@@ -275,6 +249,7 @@ def lift_sequence(uv: np.ndarray, camera: Camera, skeleton_prior: Skeleton, *, f
         gdiag = dict(gdiag)
         gdiag["refinement_skipped"] = f"joints never placed in any frame: {', '.join(never)}"
         return X0, {"global_choice": gdiag, "estimated_noise_px": round(noise_px, 3),
+                    "glitches": glitches.summary(),
                     "inferred_fraction": float(inferred.mean()), "focal_estimated": False,
                     "focal_rejected": None, **_view_diagnostics(elevation, legs_elevation, limb_factor, chain_slack),
                     "estimated_bone_lengths_m": dict(skeleton_prior.bone_lengths_m),
@@ -301,6 +276,7 @@ def lift_sequence(uv: np.ndarray, camera: Camera, skeleton_prior: Skeleton, *, f
     X, skeleton, cam = res.joints_cam, res.skeleton, res.camera
     diag = {
         "estimated_noise_px": round(noise_px, 3),
+        "glitches": glitches.summary(),
         "reprojection_sigma_px": round(sigma_px, 3),
         "choices_on_lowpassed_tracks": bool(uv_choose is not uv_filled),
         "rounds": history,
@@ -312,6 +288,6 @@ def lift_sequence(uv: np.ndarray, camera: Camera, skeleton_prior: Skeleton, *, f
         "focal_estimated": bool(estimate_focal),
         "focal_rejected": focal_rejected,
         "inferred_fraction": float(inferred.mean()),
-        "inferred": inferred.astype(np.int8),   # (N, 16): 1 where the joint was not seen (placed by the fit)
+        "inferred": inferred.astype(np.int8),   # (N, 16): 1 where the joint was not seen or was a glitch (placed by the fit)
     }
     return X, diag, skeleton, cam
