@@ -453,6 +453,7 @@ def test_missing_fraction(walk):
 @pytest.mark.parametrize("kwargs, message", [
     ({"noise_px": -1.0}, "noise_px must be a non-negative number"),
     ({"missing_frac": 1.5}, "missing_frac must be a fraction between 0 and 1"),
+    ({"glitch_frac": -0.1}, "glitch_frac must be a fraction between 0 and 1"),
     ({"distance_m": 0.0}, "distance_m must be a positive number"),
     ({"focal_px": float("nan")}, "focal_px must be a positive number"),
     ({"yaw_deg": float("inf")}, "yaw_deg must be a finite number"),
@@ -798,5 +799,14 @@ def test_synthetic_glitches_are_recorded_and_off_by_default():
         assert swapped or 40 <= off <= 150
         kinds.append(swapped)
     assert 0 < np.mean(kinds) < 1                                   # both kinds occur
-    with pytest.raises(InputError, match="glitch_frac"):
-        synthesize(X, fps, glitch_frac=1.5)
+
+
+def test_synth_glitches_are_counted_in_the_truth(tmp_path, capsys):
+    walk_bvh = str(CLIPS["cmu_02_01_walk.bvh"])
+    out = tmp_path / "g"
+    assert main(["synth", walk_bvh, "-o", str(out), "--frames", ":60", "--glitches", "0.02", "--seed", "3"]) == 0
+    d = json.loads((out / "truth.json").read_text())["diagnostics"]
+    assert d["glitch_frac"] == 0.02 and d["glitched_points"] > 0
+    err = _synth_error(capsys, [walk_bvh, "-o", str(tmp_path / "bad"), "--glitches", "2"])
+    assert "glitch_frac must be a fraction between 0 and 1" in err
+    assert not (tmp_path / "bad").exists()
