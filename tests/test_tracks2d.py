@@ -62,6 +62,20 @@ def test_short_jumps_are_glitches_and_a_step_is_not():
     assert g.summary()["per_joint"] == {"right_wrist": 1, "left_wrist": 4, "right_ankle": 1}
 
 
+def test_a_right_point_before_a_wrong_stretch_is_not_a_glitch():
+    """A tracker's point jumps off for a frame, comes back for two, then slides off for good
+    (the Pose2Sim cam01 right wrist, frames 10-16, keyframes every 10): at 60 fps (K = 2) the
+    running median at the second right frame is the wrong stretch's, but the track does not
+    come back around it."""
+    uv = _tracks()
+    rw = JOINT_INDEX["right_wrist"]
+    uv[11, rw] += (100, 0)
+    uv[14:30, rw] += (100, 0)
+    g = find_glitches(uv, 60.0)
+    assert g.window_frames == 5
+    assert np.flatnonzero(g.mask[:, rw]).tolist() == [11]
+
+
 def test_a_jump_longer_than_the_window_is_not_a_glitch():
     uv = _tracks()
     uv[60:66, JOINT_INDEX["left_elbow"]] += (100, 0)       # 6 frames > K = 4 at 120 fps

@@ -18,7 +18,10 @@ a glitch when it lies farther than a threshold from the running median of
 its own track over ``2 K + 1`` frames, ``K = GLITCH_S x fps`` (at least 1).
 The median over that window passes through a jump of up to K frames, and
 follows the motion, smooth or not, between them: a step (a cut, a body that
-really moved) leaves no residual.  The threshold is ``GLITCH_BODY_FRACTION``
+really moved) leaves no residual.  And the track must come back: the points
+just before and just after a run of such frames lie within the threshold of
+each other (a tracker's point that slid off would otherwise lose the right
+points just before its wrong stretch).  The threshold is ``GLITCH_BODY_FRACTION``
 of the body's size in the image (the median over the frames of the key
 triangle's longest side: about a shoulder width, in pixels), and at least
 ``GLITCH_NOISE_FACTOR`` times the tracks' white noise.  The pipeline then
@@ -113,6 +116,25 @@ def body_size_px(uv: np.ndarray) -> float:
     return float(np.median(longest)) if longest.size else float("nan")
 
 
+def _out_and_back(candidates: np.ndarray, filled: np.ndarray, threshold: float) -> np.ndarray:
+    """The runs of ``candidates`` (N, J) bool, consecutive frames of one joint, after which the
+    track comes back: the points just before and just after the run (``filled`` (N, J, 2)
+    pixels, gaps interpolated) lie within ``threshold`` pixels of each other.  A run at
+    either end of the clip has one side only, and is kept.  (Where a tracker's point has
+    slid off, the running median follows the wrong places for a while, and a right point
+    just before a wrong stretch is a candidate: it is not out and back.  Measured on the
+    Pose2Sim cam01 tracks with keyframes every 10 frames: of 6 candidates, the 3 right
+    points go, the 3 glitches, 118-164 px off the reference, stay.)"""
+    N = len(candidates)
+    keep = np.zeros_like(candidates)
+    for j in np.flatnonzero(candidates.any(axis=0)):
+        edges = np.flatnonzero(np.diff(np.concatenate([[0], candidates[:, j].astype(np.int8), [0]])))
+        for a, b in zip(edges[::2], edges[1::2]):          # frames a .. b-1
+            if a == 0 or b == N or np.linalg.norm(filled[a - 1, j] - filled[b, j]) <= threshold:
+                keep[a:b, j] = True
+    return keep
+
+
 def find_glitches(uv: np.ndarray, fps: float, noise_px: float | None = None) -> Glitches:
     """Points of ``uv`` (N, 16, 2) pixels (NaN for missing) that jump off their track
     for at most ``GLITCH_S`` and come back (module docstring).
@@ -139,7 +161,7 @@ def find_glitches(uv: np.ndarray, fps: float, noise_px: float | None = None) -> 
     # first frame that is itself a glitch is not the median of its own copies
     med = median_filter(np.nan_to_num(filled), size=(window, 1, 1), mode="mirror")
     dist = np.linalg.norm(uv - med, axis=-1)
-    mask = np.nan_to_num(dist, nan=0.0) > threshold
+    mask = _out_and_back(np.nan_to_num(dist, nan=0.0) > threshold, filled, threshold)
     left = np.isfinite(uv).all(axis=-1) & ~mask
     lost = [JOINT_NAMES[j] for j in KEY_JOINTS if not left[:, j].any()]
     if lost:
