@@ -10,7 +10,7 @@ difference exceeds 2 cm; ``side10``: 10 cm), and frames per second.
 
     python benchmarks/reconstruct.py [--methods seed,global,sequence] [--yaw 0,60] [--noise 0,2]
                                      [--max-frames N] [--height-only [--height-from rest|motion]]
-                                     [--no-camera] [--missing 0.2] [--glitches 0.01] [--seed K] [--pitch 20]
+                                     [--no-camera] [--missing 0.2] [--glitches 0.01] [--swaps 0.005] [--seed K] [--pitch 20]
                                      [--clips bvh|asfamc|all]
 
 ``--height-only`` gives the subject's standing height from the rig's rest
@@ -66,6 +66,9 @@ def main(argv=None):
     ap.add_argument("--glitches", type=float, default=0.0,
                     help="fraction of 2D points where a detector-like glitch starts (1-3 frames: a left/right "
                          "swap or a 40-150 px jump; mocap.synthetic.synthesize's glitch_frac)")
+    ap.add_argument("--swaps", type=float, default=0.0,
+                    help="per limb (arms, legs), the fraction of frames where a 5-60 frame left/right swap "
+                         "of the limb's two lower joints starts (synthesize's swap_frac)")
     ap.add_argument("--max-frames", type=int, default=0, help="use only the first N frames of each clip")
     ap.add_argument("--height-only", action="store_true",
                     help="give the methods only the subject's height (default: exact bone lengths)")
@@ -98,7 +101,8 @@ def main(argv=None):
         for yaw in [float(y) for y in args.yaw.split(",")]:
             for noise in [float(n) for n in args.noise.split(",")]:
                 case = synthesize(joints_world, fps, yaw_deg=yaw, pitch_deg=args.pitch, noise_px=noise,
-                                  missing_frac=args.missing, glitch_frac=args.glitches, rng=args.seed)
+                                  missing_frac=args.missing, glitch_frac=args.glitches,
+                                  swap_frac=args.swaps, rng=args.seed)
                 height = None
                 if args.height_only and args.height_from == "rest":
                     height = mapped.standing_height_m

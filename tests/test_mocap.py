@@ -454,6 +454,7 @@ def test_missing_fraction(walk):
     ({"noise_px": -1.0}, "noise_px must be a non-negative number"),
     ({"missing_frac": 1.5}, "missing_frac must be a fraction between 0 and 1"),
     ({"glitch_frac": -0.1}, "glitch_frac must be a fraction between 0 and 1"),
+    ({"swap_frac": 2.0}, "swap_frac must be a fraction between 0 and 1"),
     ({"distance_m": 0.0}, "distance_m must be a positive number"),
     ({"focal_px": float("nan")}, "focal_px must be a positive number"),
     ({"yaw_deg": float("inf")}, "yaw_deg must be a finite number"),
@@ -799,14 +800,28 @@ def test_synthetic_glitches_are_recorded_and_off_by_default():
         assert swapped or 40 <= off <= 150
         kinds.append(swapped)
     assert 0 < np.mean(kinds) < 1                                   # both kinds occur
+    # swaps: whole limbs below the shoulders / hips exchange labels for 5-60 frames
+    assert not plain.swapped.any()
+    sw = synthesize(X, fps, noise_px=1.0, swap_frac=0.02, rng=4)
+    assert sw.swapped.any() and not sw.swapped[:, [J[n] for n in ("head", "chest", "right_hip",
+                                                                             "left_shoulder")]].any()
+    for t, j in np.argwhere(sw.swapped):
+        assert np.array_equal(sw.tracks.uv[t, j], plain.tracks.uv[t, mirror[j]])
+    assert np.array_equal(sw.tracks.uv[~sw.swapped], plain.tracks.uv[~sw.swapped])
 
 
-def test_synth_glitches_are_counted_in_the_truth(tmp_path, capsys):
+def test_synth_glitches_and_swaps_are_counted_in_the_truth(tmp_path, capsys):
     walk_bvh = str(CLIPS["cmu_02_01_walk.bvh"])
     out = tmp_path / "g"
     assert main(["synth", walk_bvh, "-o", str(out), "--frames", ":60", "--glitches", "0.02", "--seed", "3"]) == 0
     d = json.loads((out / "truth.json").read_text())["diagnostics"]
     assert d["glitch_frac"] == 0.02 and d["glitched_points"] > 0
+    assert d["swap_frac"] == 0.0 and d["swapped_points"] == 0
+    assert main(["synth", walk_bvh, "-o", str(out), "--frames", ":60", "--swaps", "0.05", "--seed", "3", "--force"]) == 0
+    d = json.loads((out / "truth.json").read_text())["diagnostics"]
+    assert d["swapped_points"] > 0 and d["glitched_points"] == 0
+    assert "swap_frac must be a fraction between 0 and 1" in _synth_error(
+        capsys, [walk_bvh, "-o", str(tmp_path / "bad"), "--swaps", "-1"])
     err = _synth_error(capsys, [walk_bvh, "-o", str(tmp_path / "bad"), "--glitches", "2"])
     assert "glitch_frac must be a fraction between 0 and 1" in err
     assert not (tmp_path / "bad").exists()

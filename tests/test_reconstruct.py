@@ -319,3 +319,25 @@ def test_glitches_are_lifted_as_missing_points(walk, monkeypatch):
                                  case.joints_cam)
     assert on < base + 5.0
     assert off > on + 20.0
+
+
+def test_left_right_swaps_are_exchanged_back(walk, monkeypatch):
+    """A detector that keeps the labels of two limbs exchanged for 5-60 frames (here the arms
+    for 38 frames, the legs for 11): found (refine/tracks2d.find_swaps) and exchanged back, the
+    error is that of clean tracks (measured: 18.9 mm, clean 18.9, swaps lifted as given 62.2)."""
+    from humanimation.refine import tracks2d
+
+    X, fps = walk
+    case = synthesize(X, fps, yaw_deg=60, noise_px=2.0, swap_frac=0.01, rng=1)
+    clean = synthesize(X, fps, yaw_deg=60, noise_px=2.0, rng=1)
+    m = reconstruct(case.tracks, camera=case.camera, skeleton=case.skeleton)
+    assert m.diagnostics["swaps"]["frames_per_pair"] == {"elbow": 38, "wrist": 38, "knee": 11, "ankle": 11}
+    on = root_relative_mpjpe_mm(m.joints_cam, case.joints_cam)
+    base = root_relative_mpjpe_mm(reconstruct(clean.tracks, camera=clean.camera, skeleton=clean.skeleton).joints_cam,
+                                  clean.joints_cam)
+    monkeypatch.setattr(pipeline, "find_swaps", lambda uv, thr: tracks2d.Swaps(np.zeros((len(uv), 6), bool),
+                                                                               float("nan")))
+    off = root_relative_mpjpe_mm(reconstruct(case.tracks, camera=case.camera, skeleton=case.skeleton).joints_cam,
+                                 case.joints_cam)
+    assert on < base + 3.0
+    assert off > on + 20.0

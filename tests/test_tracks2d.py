@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from humanimation.refine import tracks2d
-from humanimation.refine.tracks2d import body_size_px, find_glitches
+from humanimation.refine.tracks2d import body_size_px, find_glitches, find_swaps
 from humanimation.skeleton import JOINT_INDEX, KEY_JOINTS
 
 FPS = 120.0
@@ -111,3 +111,99 @@ def test_when_nothing_is_searched_it_says_why(monkeypatch):
     monkeypatch.setattr(tracks2d, "GLITCH_NOISE_FACTOR", -1.0)
     g = find_glitches(_tracks(), FPS)
     assert not g.mask.any() and g.skipped.startswith("every point of right_shoulder")
+
+
+def _swap(uv, frames, parts=("knee", "ankle")):
+    out = uv.copy()
+    for part in parts:
+        r, l = JOINT_INDEX["right_" + part], JOINT_INDEX["left_" + part]
+        out[frames, r], out[frames, l] = uv[frames, l], uv[frames, r]
+    return out
+
+
+def _legs_apart(uv):
+    """The legs' points well apart (so that their swap is a jump of both)."""
+    uv = uv.copy()
+    for part in ("knee", "ankle"):
+        uv[:, JOINT_INDEX["right_" + part], 0] -= 80
+        uv[:, JOINT_INDEX["left_" + part], 0] += 80
+    return uv
+
+
+def test_a_long_swap_is_found_and_exchanged_back():
+    clean = _legs_apart(_tracks())
+    uv = _swap(clean, slice(60, 150))                       # 90 frames: far beyond any glitch window
+    thr = tracks2d.jump_threshold_px(uv)
+    s = find_swaps(uv, thr)
+    pairs = [tracks2d.JOINT_NAMES[r].removeprefix("right_") for r, _ in tracks2d.MIRROR_PAIRS]
+    expected = np.zeros((len(uv), 6), bool)
+    expected[60:150, pairs.index("knee")] = expected[60:150, pairs.index("ankle")] = True
+    assert np.array_equal(s.swapped, expected)
+    assert s.summary()["frames_per_pair"] == {"knee": 90, "ankle": 90}
+    assert np.array_equal(s.apply(uv), clean)
+    assert s.joint_mask().sum() == 4 * 90
+    assert not find_glitches(uv, FPS).mask[60:150].any()   # the glitch search does not see it
+
+
+def test_a_swap_over_most_of_the_clip_is_the_labelling():
+    """Of two labellings, the one over most of the frames is taken as the right one."""
+    clean = _legs_apart(_tracks())
+    uv = _swap(clean, slice(0, 160))                        # 160 of 240 frames
+    s = find_swaps(uv, tracks2d.jump_threshold_px(uv))
+    knee = [r for r, _ in tracks2d.MIRROR_PAIRS].index(JOINT_INDEX["right_knee"])
+    assert np.flatnonzero(s.swapped[:, knee]).tolist() == list(range(160, 240))
+
+
+def test_points_that_cross_smoothly_are_not_swapped():
+    uv = _tracks()
+    t = np.arange(len(uv))
+    # the two ankles pass each other at frame 120, 2 px a frame each way (and the knees too)
+    for part, v in (("ankle", 2.0), ("knee", 1.5)):
+        uv[:, JOINT_INDEX["right_" + part], 0] = 500 + v * (t - 120)
+        uv[:, JOINT_INDEX["left_" + part], 0] = 500 - v * (t - 120)
+    assert not find_swaps(uv, tracks2d.jump_threshold_px(uv)).swapped.any()
+
+
+def test_clean_synthetic_tracks_have_no_swaps_and_swapped_ones_are_repaired():
+    from humanimation.mocap.synthetic import load_clip, shared_data_dir, synthesize
+
+    X, fps = load_clip(shared_data_dir() / "mocap/cmu_02_01_walk.bvh", frames=slice(0, 300))
+    for yaw in (0, 60, 90):                                  # 90: side on, the legs cross in the image
+        case = synthesize(X, fps, yaw_deg=yaw, noise_px=2.0, rng=1)
+        assert not find_swaps(case.tracks.uv, tracks2d.jump_threshold_px(case.tracks.uv)).swapped.any()
+    case = synthesize(X, fps, yaw_deg=60, noise_px=2.0, swap_frac=0.005, rng=1)
+    per_joint = case.swapped.mean(axis=0)
+    assert case.swapped.sum() > 100 and per_joint.max() < 0.5   # the premise: some swaps, a minority
+    s = find_swaps(case.tracks.uv, tracks2d.jump_threshold_px(case.tracks.uv))
+    assert (s.joint_mask() == case.swapped).mean() > 0.98
+
+
+def test_points_that_meet_where_their_swap_ends_follow_the_limb_above(monkeypatch):
+    """The wrists are swapped with the elbows for frames 60-149, and at frame 150 the two
+    wrists are 4 px apart: their own motion cannot tell that the swap ends there (either
+    labelling moves smoothly on), the elbows' can."""
+    uv = _tracks(noise_px=0.5)
+    t = np.arange(len(uv))
+    rw, lw = JOINT_INDEX["right_wrist"], JOINT_INDEX["left_wrist"]
+    re, le = JOINT_INDEX["right_elbow"], JOINT_INDEX["left_elbow"]
+    uv[:, re] = (420, 400)
+    uv[:, le] = (580, 400)
+    gap = 2 + 0.8 * np.abs(t - 150)                             # the wrists meet at frame 150
+    uv[:, rw] = np.stack([500 - gap, 480 + 0 * t], axis=-1)
+    uv[:, lw] = np.stack([500 + gap, 480 + 0 * t], axis=-1)
+    swapped_uv = _swap(uv, slice(60, 150), parts=("elbow", "wrist"))
+    pairs = [r for r, _ in tracks2d.MIRROR_PAIRS]
+    thr = tracks2d.jump_threshold_px(swapped_uv)
+    s = find_swaps(swapped_uv, thr)
+    assert np.flatnonzero(s.swapped[:, pairs.index(re)]).tolist() == list(range(60, 150))
+    assert np.flatnonzero(s.swapped[:, pairs.index(rw)]).tolist() == list(range(60, 150))
+    monkeypatch.setattr(tracks2d, "SWAP_PARENT_COST", 0.0)     # the wrists alone: the end is lost
+    alone = find_swaps(swapped_uv, thr)
+    assert np.flatnonzero(alone.swapped[:, pairs.index(rw)]).tolist() != list(range(60, 150))
+
+
+def test_no_swap_search_without_a_threshold():
+    uv = np.full((20, 16, 2), 300.0)                       # every point on one pixel: no body size
+    assert tracks2d.jump_threshold_px(uv) == 0.0
+    for thr in (0.0, float("nan")):
+        assert not find_swaps(uv, thr).swapped.any()

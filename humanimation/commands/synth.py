@@ -48,6 +48,9 @@ def register(subparsers) -> None:
     p.add_argument("--glitches", type=float, default=0.0, metavar="FRAC",
                    help="fraction of points where a detector-like glitch starts: for 1-3 frames the point is "
                         "on its mirror joint (a left/right swap) or 40-150 px off (default 0)")
+    p.add_argument("--swaps", type=float, default=0.0, metavar="FRAC",
+                   help="per limb (arms, legs), the fraction of frames where a 5-60 frame left/right swap of the "
+                        "limb's elbow and wrist (knee and ankle) labels starts (default 0)")
     p.add_argument("--seed", type=int, default=0, metavar="N", help="random seed for noise and removal (default 0)")
     p.add_argument("--frames", default=None, metavar="A:B",
                    help="use frames A to B-1 of the clip (Python slice; either end may be left out)")
@@ -98,12 +101,14 @@ def run(args) -> int:
             raise InputError(f"output files already exist: {', '.join(existing)} (use --force to overwrite)")
     case = synthesize(joints_world, mapped.fps, yaw_deg=args.yaw, pitch_deg=args.pitch, distance_m=args.distance_m,
                       focal_px=args.focal_px, image_size=size, noise_px=args.noise_px,
-                      missing_frac=args.missing, glitch_frac=args.glitches, rng=args.seed)
+                      missing_frac=args.missing, glitch_frac=args.glitches,
+                      swap_frac=args.swaps, rng=args.seed)
     first = range(n_total)[frames][0]
     diagnostics = {
         "source": str(path), "rig": mapped.rig.name, "unit_m": mapped.unit_m, "unit": mapped.unit_name,
         "first_source_frame": first, "noise_px": args.noise_px, "missing_frac": args.missing,
-        "glitch_frac": args.glitches, "glitched_points": int(case.glitched.sum()), "seed": args.seed,
+        "glitch_frac": args.glitches, "glitched_points": int(case.glitched.sum()), "swap_frac": args.swaps,
+        "swapped_points": int(case.swapped.sum()), "seed": args.seed,
         **case.placement(),
     }
     truth = Motion(case.joints_cam, mapped.fps, case.camera, method="ground-truth",

@@ -50,6 +50,10 @@ GLITCH_FRAMES = (1, 3)
 #: ... and is, at even odds, a left/right swap (the point marked on its mirror joint; joints
 #: without one always take the offset) or an offset of this many pixels in a random direction.
 GLITCH_OFFSET_PX = (40.0, 150.0)
+#: Left/right swaps of a whole limb (``synthesize(swap_frac=...)``): the elbow and wrist, or the
+#: knee and ankle, of the two sides exchange their labels for this many frames (inclusive range).
+SWAP_FRAMES = (5, 60)
+SWAP_LIMBS = (("elbow", "wrist"), ("knee", "ankle"))
 
 _UP = np.array([0.0, 1.0, 0.0])
 
@@ -153,6 +157,8 @@ class SyntheticCase:
     pitch_deg : how far the camera looks down at the target, degrees (0 = level)
     glitched : array, shape (N, 16), bool: the points ``synthesize(glitch_frac=...)`` made
         glitches (all False without)
+    swapped : array, shape (N, 16), bool: the points ``synthesize(swap_frac=...)`` gave the
+        mirror joint's label (all False without)
     """
 
     tracks: Tracks
@@ -172,6 +178,7 @@ class SyntheticCase:
     in_image: np.ndarray
     pitch_deg: float = 0.0
     glitched: np.ndarray | None = None
+    swapped: np.ndarray | None = None
 
     def placement(self) -> dict:
         """The camera placement as JSON-ready numbers."""
@@ -242,8 +249,24 @@ def _add_glitches(uv: np.ndarray, frac: float, rng: np.random.Generator) -> np.n
     return glitched
 
 
+def _add_swaps(uv: np.ndarray, frac: float, rng: np.random.Generator) -> np.ndarray:
+    """Left/right swaps of whole limbs into ``uv`` (N, 16, 2) pixels, in place (see
+    :func:`synthesize`); returns the (N, 16) mask of the points that carry the other side's label."""
+    N = len(uv)
+    swapped = np.zeros(uv.shape[:2], dtype=bool)
+    for limb in SWAP_LIMBS:
+        state = np.zeros(N, dtype=bool)
+        for t in np.flatnonzero(rng.random(N) < frac):
+            state[t:t + int(rng.integers(SWAP_FRAMES[0], SWAP_FRAMES[1] + 1))] = True
+        for part in limb:
+            r, l = JOINT_INDEX["right_" + part], JOINT_INDEX["left_" + part]
+            uv[state, r], uv[state, l] = uv[state, l], uv[state, r]
+            swapped[state, r] = swapped[state, l] = True
+    return swapped
+
+
 def synthesize(joints_world, fps, *, yaw_deg=0.0, pitch_deg=0.0, distance_m=4.5, focal_px=1000.0, image_size=(1280, 720),
-               noise_px=0.0, missing_frac=0.0, glitch_frac=0.0, rng=None) -> SyntheticCase:
+               noise_px=0.0, missing_frac=0.0, glitch_frac=0.0, swap_frac=0.0, rng=None) -> SyntheticCase:
     """Put a mocap clip in front of a virtual camera and make its 2D tracks.
 
     Parameters
@@ -264,6 +287,8 @@ def synthesize(joints_world, fps, *, yaw_deg=0.0, pitch_deg=0.0, distance_m=4.5,
     missing_frac : fraction of the N x 16 points removed at random (NaN, confidence 0)
     glitch_frac : fraction of the N x 16 points where a glitch starts, as a detector makes
         them (:data:`GLITCH_FRAMES`, :data:`GLITCH_OFFSET_PX`); recorded in ``glitched``
+    swap_frac : for each limb (arms, legs: :data:`SWAP_LIMBS`), the fraction of frames where a
+        left/right swap of that limb starts (:data:`SWAP_FRAMES` long); recorded in ``swapped``
     rng : seed or Generator, normalised with ``np.random.default_rng``
 
     Returns
@@ -289,6 +314,8 @@ def synthesize(joints_world, fps, *, yaw_deg=0.0, pitch_deg=0.0, distance_m=4.5,
         raise InputError(f"missing_frac must be a fraction between 0 and 1, got {missing_frac!r}")
     if not _real(glitch_frac) or not 0 <= glitch_frac <= 1:
         raise InputError(f"glitch_frac must be a fraction between 0 and 1, got {glitch_frac!r}")
+    if not _real(swap_frac) or not 0 <= swap_frac <= 1:
+        raise InputError(f"swap_frac must be a fraction between 0 and 1, got {swap_frac!r}")
     try:
         w, h = (int(v) for v in image_size)
     except (TypeError, ValueError):
@@ -323,6 +350,7 @@ def synthesize(joints_world, fps, *, yaw_deg=0.0, pitch_deg=0.0, distance_m=4.5,
     if noise_px > 0:
         uv += rng.normal(0.0, noise_px, size=uv.shape)
     glitched = _add_glitches(uv, float(glitch_frac), rng) if glitch_frac > 0 else np.zeros(uv.shape[:2], bool)
+    swapped = _add_swaps(uv, float(swap_frac), rng) if swap_frac > 0 else np.zeros(uv.shape[:2], bool)
     confidence = np.ones(uv.shape[:2])
     n_missing = int(round(float(missing_frac) * confidence.size))
     if n_missing:
@@ -337,5 +365,5 @@ def synthesize(joints_world, fps, *, yaw_deg=0.0, pitch_deg=0.0, distance_m=4.5,
         yaw_deg=float(yaw_deg), distance_m=distance_m + pushed, pushed_back_m=pushed,
         in_image=((uv_true[..., 0] >= -0.5) & (uv_true[..., 0] <= w - 0.5)
                   & (uv_true[..., 1] >= -0.5) & (uv_true[..., 1] <= h - 0.5)),
-        pitch_deg=float(pitch_deg), glitched=glitched,
+        pitch_deg=float(pitch_deg), glitched=glitched, swapped=swapped,
     )

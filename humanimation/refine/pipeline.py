@@ -12,7 +12,7 @@ from ..skeleton import JOINT_INDEX, JOINT_NAMES, LIMB_BONES, Skeleton, bone_key
 from .butterworth import butterworth_lowpass
 from .proportions import key_triangle_depth_m, lengths_from_projections
 from .sequence import HEIGHT_CHAIN, KNOWN_LENGTH_SIGMA, LENGTH_PRIOR_SIGMA, chain_length_m, refine_sequence
-from .tracks2d import estimate_noise_px, find_glitches, interpolate_gaps
+from .tracks2d import estimate_noise_px, find_glitches, find_swaps, interpolate_gaps, jump_threshold_px
 
 #: Floor on the reprojection sigma, pixels (tracks are never better than this).
 MIN_SIGMA_PX = 0.5
@@ -193,10 +193,15 @@ def lift_sequence(uv: np.ndarray, camera: Camera, skeleton_prior: Skeleton, *, f
     uv = np.asarray(uv, dtype=float)
     require_key_triangle_seen(uv)
     noise_px = estimate_noise_px(uv)
-    # glitches (points off their track for a few frames) are lifted as missing points
+    # glitches (points off their track for a few frames) are lifted as missing points, and
+    # left/right labels a detector kept exchanged for longer are exchanged back
     glitches = find_glitches(uv, fps, noise_px)
     if glitches.mask.any():
         uv = np.where(glitches.mask[..., None], np.nan, uv)
+    swaps = find_swaps(uv, jump_threshold_px(uv, noise_px))
+    if swaps.swapped.any():
+        uv = swaps.apply(uv)
+        confidence = None if confidence is None else swaps.apply(confidence)
     if sigma_px is None:
         sigma_px = max(SIGMA_FACTOR * noise_px, MIN_SIGMA_PX)
     uv_filled, inferred = interpolate_gaps(uv)
@@ -249,7 +254,7 @@ def lift_sequence(uv: np.ndarray, camera: Camera, skeleton_prior: Skeleton, *, f
         gdiag = dict(gdiag)
         gdiag["refinement_skipped"] = f"joints never placed in any frame: {', '.join(never)}"
         return X0, {"global_choice": gdiag, "estimated_noise_px": round(noise_px, 3),
-                    "glitches": glitches.summary(),
+                    "glitches": glitches.summary(), "swaps": swaps.summary(),
                     "inferred_fraction": float(inferred.mean()), "focal_estimated": False,
                     "focal_rejected": None, **_view_diagnostics(elevation, legs_elevation, limb_factor, chain_slack),
                     "estimated_bone_lengths_m": dict(skeleton_prior.bone_lengths_m),
@@ -277,6 +282,7 @@ def lift_sequence(uv: np.ndarray, camera: Camera, skeleton_prior: Skeleton, *, f
     diag = {
         "estimated_noise_px": round(noise_px, 3),
         "glitches": glitches.summary(),
+        "swaps": swaps.summary(),
         "reprojection_sigma_px": round(sigma_px, 3),
         "choices_on_lowpassed_tracks": bool(uv_choose is not uv_filled),
         "rounds": history,

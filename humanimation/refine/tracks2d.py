@@ -27,6 +27,17 @@ triangle's longest side: about a shoulder width, in pixels), and at least
 ``GLITCH_NOISE_FACTOR`` times the tracks' white noise.  The pipeline then
 treats glitches as missing points (inferred by the fit, and flagged so in
 the motion file).
+
+A **left/right swap** that lasts longer -- a detector that keeps the two
+legs' labels exchanged for a stretch of frames, as it does when it sees the
+person from the side -- is no glitch: the running median follows it.  But
+where it starts and ends, both joints of a mirror pair jump, each to where
+the other was: :func:`find_swaps` toggles the pair's labelling at every
+frame where both points jump farther than the glitch threshold and each lands
+within half of it of where the *other* was.  Legs that really cross pass each
+other smoothly, and do not toggle it.  Where the toggles leave the pair
+exchanged for most of the clip, the other labelling is the swapped one (the
+majority is taken as the detector's right one).
 """
 
 from __future__ import annotations
@@ -36,7 +47,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.ndimage import median_filter
 
-from ..skeleton import JOINT_NAMES, KEY_JOINTS
+from ..skeleton import JOINT_NAMES, KEY_JOINTS, MIRROR_PAIRS, PARENTS
 
 #: Longest glitch found, seconds (the running median's half-window): about one
 #: frame at 30 fps, two at 60, four at 120.
@@ -116,6 +127,15 @@ def body_size_px(uv: np.ndarray) -> float:
     return float(np.median(longest)) if longest.size else float("nan")
 
 
+def jump_threshold_px(uv: np.ndarray, noise_px: float | None = None) -> float:
+    """How far, pixels, a point must jump to be a glitch or a swap: ``GLITCH_BODY_FRACTION`` x
+    :func:`body_size_px`, at least ``GLITCH_NOISE_FACTOR`` x the white noise ``noise_px``
+    (:func:`estimate_noise_px` when None).  NaN when no frame shows the whole key triangle."""
+    if noise_px is None:
+        noise_px = estimate_noise_px(uv)
+    return max(GLITCH_BODY_FRACTION * body_size_px(uv), GLITCH_NOISE_FACTOR * noise_px)
+
+
 def _out_and_back(candidates: np.ndarray, filled: np.ndarray, threshold: float) -> np.ndarray:
     """The runs of ``candidates`` (N, J) bool, consecutive frames of one joint, after which the
     track comes back: the points just before and just after the run (``filled`` (N, J, 2)
@@ -150,12 +170,9 @@ def find_glitches(uv: np.ndarray, fps: float, noise_px: float | None = None) -> 
     none = np.zeros(uv.shape[:2], dtype=bool)
     if N < window:
         return Glitches(none, float("nan"), window, f"{N} frames: fewer than the {window}-frame window")
-    body_px = body_size_px(uv)
-    if not np.isfinite(body_px):
+    threshold = jump_threshold_px(uv, noise_px)
+    if not np.isfinite(threshold):
         return Glitches(none, float("nan"), window, "no frame shows the whole key triangle")
-    if noise_px is None:
-        noise_px = estimate_noise_px(uv)
-    threshold = max(GLITCH_BODY_FRACTION * body_px, GLITCH_NOISE_FACTOR * noise_px)
     filled, _ = interpolate_gaps(uv)
     # mirror: the window at the first frame is frames 1..K reflected, so that a
     # first frame that is itself a glitch is not the median of its own copies
@@ -167,3 +184,94 @@ def find_glitches(uv: np.ndarray, fps: float, noise_px: float | None = None) -> 
     if lost:
         return Glitches(none, threshold, window, f"every point of {', '.join(lost)} would be a glitch")
     return Glitches(mask, threshold, window)
+
+
+@dataclass(frozen=True)
+class Swaps:
+    """Outcome of :func:`find_swaps`.
+
+    swapped : (N, 6) bool, True where mirror pair p (:data:`~humanimation.skeleton.MIRROR_PAIRS`:
+        shoulders, elbows, wrists, hips, knees, ankles) has its labels exchanged
+    threshold_px : the jump that counts, pixels (NaN when not searched)
+    """
+
+    swapped: np.ndarray
+    threshold_px: float
+
+    def joint_mask(self) -> np.ndarray:
+        """(N, 16) bool: the points whose label was exchanged."""
+        out = np.zeros((self.swapped.shape[0], len(JOINT_NAMES)), dtype=bool)
+        for p, (r, l) in enumerate(MIRROR_PAIRS):
+            out[:, r] |= self.swapped[:, p]
+            out[:, l] |= self.swapped[:, p]
+        return out
+
+    def apply(self, a: np.ndarray) -> np.ndarray:
+        """A copy of ``a`` (N, 16, ...) with each swapped pair's entries exchanged back."""
+        out = np.array(a, copy=True)
+        for p, (r, l) in enumerate(MIRROR_PAIRS):
+            t = self.swapped[:, p]
+            out[t, r], out[t, l] = a[t, l], a[t, r]
+        return out
+
+    def summary(self) -> dict:
+        """For the motion file's diagnostics (docs/formats.md)."""
+        names = [JOINT_NAMES[r].removeprefix("right_") for r, _ in MIRROR_PAIRS]
+        return {"frames_per_pair": {n: int(c) for n, c in zip(names, self.swapped.sum(axis=0)) if c},
+                "threshold_px": None if not np.isfinite(self.threshold_px) else round(self.threshold_px, 2)}
+
+
+#: Exchanging a pair's labels (or exchanging them back) costs this, in the units of the
+#: accelerations (a quarter of the jump threshold, squared): a swap's start or end, where both
+#: points jump the threshold or more, saves at least 64 (a step of d costs 2 (d / unit)^2 per
+#: coordinate); noise and motion, a few.
+SWAP_TOGGLE_COST = 16.0
+#: A frame labelled as exchanged costs this: of two labellings that move alike, the one as given.
+SWAP_UNARY = 1e-3
+#: A frame whose pair is labelled otherwise than the pair above it (elbows and shoulders,
+#: wrists and elbows, knees and hips, ankles and knees) costs this.  Two points that meet
+#: (two wrists 10 px apart) cannot tell by their motion which is which when they part: the
+#: limb above them can.  A pair's own swap, without the limb above, still shows: its start and
+#: end save 64 or more each, against this per frame (a 120-frame one: 60).
+SWAP_PARENT_COST = 0.5
+
+
+def find_swaps(uv: np.ndarray, threshold_px: float) -> Swaps:
+    """Left/right swaps of ``uv`` (N, 16, 2) pixels (NaN for missing) that last any number of
+    frames (module docstring); ``threshold_px`` as :func:`find_glitches` uses (NaN: none).
+
+    Per mirror pair, the labelling of each frame (as given, or exchanged) is chosen by
+    second-order dynamic programming (:func:`~humanimation.lift.viterbi.viterbi2`) on the
+    pair's two tracks (gaps interpolated): squared accelerations in units of a quarter of
+    ``threshold_px``, plus :data:`SWAP_TOGGLE_COST` per change of labelling (and
+    :data:`SWAP_UNARY` per exchanged frame).  A swap's start and end
+    are jumps of both points, each to where the other was, which exchanging removes; legs
+    that really cross pass each other with their speed, which exchanging would reverse.
+    """
+    from ..lift.viterbi import viterbi2
+
+    uv = np.asarray(uv, dtype=float)
+    N = uv.shape[0]
+    swapped = np.zeros((N, len(MIRROR_PAIRS)), dtype=bool)
+    if N < 3 or not np.isfinite(threshold_px) or threshold_px <= 0:
+        return Swaps(swapped, float(threshold_px))
+    filled, _ = interpolate_gaps(uv)
+    pair_of = {j: p for p, pair in enumerate(MIRROR_PAIRS) for j in pair}
+    state_coord = np.zeros((N, 2, 1))
+    state_coord[:, 1] = 1.0                             # a toggle moves it by 1: costs w_vel
+    for p, (r, l) in enumerate(MIRROR_PAIRS):           # each pair after the one above it
+        if not np.isfinite(filled[:, [r, l]]).all():
+            continue
+        X = np.stack([np.concatenate([filled[:, r], filled[:, l]], axis=-1),
+                      np.concatenate([filled[:, l], filled[:, r]], axis=-1)], axis=1)   # (N, 2, 4)
+        unary = np.zeros((N, 2))
+        unary[:, 1] = SWAP_UNARY
+        above = pair_of.get(PARENTS[r])
+        if above is not None:
+            unary[np.arange(N), (~swapped[:, above]).astype(int)] += SWAP_PARENT_COST
+        choice, _ = viterbi2(X, unary, w_acc=(4.0 / threshold_px) ** 2, w_vel=SWAP_TOGGLE_COST, X_vel=state_coord)
+        state = choice == 1
+        if above is None and state.sum() > N / 2:       # the majority labelling is the detector's right one
+            state = ~state
+        swapped[:, p] = state
+    return Swaps(swapped, float(threshold_px))
