@@ -335,8 +335,8 @@ def test_left_right_swaps_are_exchanged_back(walk, monkeypatch):
     on = root_relative_mpjpe_mm(m.joints_cam, case.joints_cam)
     base = root_relative_mpjpe_mm(reconstruct(clean.tracks, camera=clean.camera, skeleton=clean.skeleton).joints_cam,
                                   clean.joints_cam)
-    monkeypatch.setattr(pipeline, "find_swaps", lambda uv, thr: tracks2d.Swaps(np.zeros((len(uv), 6), bool),
-                                                                               float("nan")))
+    monkeypatch.setattr(pipeline, "find_swaps", lambda uv, thr, noise: tracks2d.Swaps(
+        np.zeros((len(uv), 6), bool), float("nan")))
     off = root_relative_mpjpe_mm(reconstruct(case.tracks, camera=case.camera, skeleton=case.skeleton).joints_cam,
                                  case.joints_cam)
     assert on < base + 3.0

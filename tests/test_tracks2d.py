@@ -146,7 +146,8 @@ def test_a_long_swap_is_found_and_exchanged_back():
 
 
 def test_a_swap_over_most_of_the_clip_is_the_labelling():
-    """Of two labellings, the one over most of the frames is taken as the right one."""
+    """A pair labelled otherwise than the limb above it pays per frame: of the two stretches
+    either side of one swap, the shorter is the exchanged one."""
     clean = _legs_apart(_tracks())
     uv = _swap(clean, slice(0, 160))                        # 160 of 240 frames
     s = find_swaps(uv, tracks2d.jump_threshold_px(uv))
@@ -168,9 +169,13 @@ def test_clean_synthetic_tracks_have_no_swaps_and_swapped_ones_are_repaired():
     from humanimation.mocap.synthetic import load_clip, shared_data_dir, synthesize
 
     X, fps = load_clip(shared_data_dir() / "mocap/cmu_02_01_walk.bvh", frames=slice(0, 300))
-    for yaw in (0, 60, 90):                                  # 90: side on, the legs cross in the image
-        case = synthesize(X, fps, yaw_deg=yaw, noise_px=2.0, rng=1)
-        assert not find_swaps(case.tracks.uv, tracks2d.jump_threshold_px(case.tracks.uv)).swapped.any()
+    for yaw, noise, glitches in ((0, 2, 0), (60, 2, 0), (90, 2, 0), (60, 5, 0), (90, 5, 0), (60, 2, 0.01)):
+        # 90: side on, the legs cross in the image; 5 px: the hips (not searched) were found
+        # swapped at 5 px when they were, and took the legs with them
+        case = synthesize(X, fps, yaw_deg=yaw, noise_px=noise, glitch_frac=glitches, rng=1)
+        uv = case.tracks.uv.copy()
+        uv[find_glitches(uv, fps).mask] = np.nan
+        assert not find_swaps(uv, tracks2d.jump_threshold_px(uv)).swapped.any(), (yaw, noise, glitches)
     case = synthesize(X, fps, yaw_deg=60, noise_px=2.0, swap_frac=0.005, rng=1)
     per_joint = case.swapped.mean(axis=0)
     assert case.swapped.sum() > 100 and per_joint.max() < 0.5   # the premise: some swaps, a minority

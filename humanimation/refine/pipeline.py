@@ -198,7 +198,7 @@ def lift_sequence(uv: np.ndarray, camera: Camera, skeleton_prior: Skeleton, *, f
     glitches = find_glitches(uv, fps, noise_px)
     if glitches.mask.any():
         uv = np.where(glitches.mask[..., None], np.nan, uv)
-    swaps = find_swaps(uv, jump_threshold_px(uv, noise_px))
+    swaps = find_swaps(uv, jump_threshold_px(uv, noise_px), noise_px)
     if swaps.swapped.any():
         uv = swaps.apply(uv)
         confidence = None if confidence is None else swaps.apply(confidence)

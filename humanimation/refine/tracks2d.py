@@ -1,5 +1,5 @@
 """What the ``sequence`` method reads off the 2D tracks before it lifts them:
-gaps, the white noise, and glitches.
+gaps, the white noise, glitches and left/right swaps.
 
 A **glitch** is a point that jumps away from its joint's track for a frame or
 a few and comes back: a detector's left/right swap (the left wrist marked on
@@ -32,12 +32,15 @@ A **left/right swap** that lasts longer -- a detector that keeps the two
 legs' labels exchanged for a stretch of frames, as it does when it sees the
 person from the side -- is no glitch: the running median follows it.  But
 where it starts and ends, both joints of a mirror pair jump, each to where
-the other was: :func:`find_swaps` toggles the pair's labelling at every
-frame where both points jump farther than the glitch threshold and each lands
-within half of it of where the *other* was.  Legs that really cross pass each
-other smoothly, and do not toggle it.  Where the toggles leave the pair
-exchanged for most of the clip, the other labelling is the swapped one (the
-majority is taken as the detector's right one).
+the other was.  :func:`find_swaps` chooses each pair's labelling per frame
+(as given, or exchanged) by second-order dynamic programming on the pair's
+two tracks: exchanging removes those jumps' accelerations and pays a toggle
+cost; legs that really cross pass each other with their speed, which
+exchanging would reverse.  Where two points meet (two wrists 10 px apart),
+their motion cannot tell which is which when they part, and the pair
+follows the pair above it (the elbows, the knees).  The limbs' pairs are
+searched, not the shoulders and hips (taken as given: in side views they
+are close, and a mirror labelling moves as smoothly as the given one).
 """
 
 from __future__ import annotations
@@ -47,6 +50,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.ndimage import median_filter
 
+from ..lift.viterbi import viterbi2
 from ..skeleton import JOINT_NAMES, KEY_JOINTS, MIRROR_PAIRS, PARENTS
 
 #: Longest glitch found, seconds (the running median's half-window): about one
@@ -223,38 +227,66 @@ class Swaps:
 
 #: Exchanging a pair's labels (or exchanging them back) costs this, in the units of the
 #: accelerations (a quarter of the jump threshold, squared): a swap's start or end, where both
-#: points jump the threshold or more, saves at least 64 (a step of d costs 2 (d / unit)^2 per
-#: coordinate); noise and motion, a few.
+#: points jump the threshold or more, saves at least 64 (a point that steps by d costs
+#: 2 (d / unit)^2 in accelerations, 32 at the threshold); noise and motion, a few.
 SWAP_TOGGLE_COST = 16.0
 #: A frame labelled as exchanged costs this: of two labellings that move alike, the one as given.
 SWAP_UNARY = 1e-3
-#: A frame whose pair is labelled otherwise than the pair above it (elbows and shoulders,
-#: wrists and elbows, knees and hips, ankles and knees) costs this.  Two points that meet
-#: (two wrists 10 px apart) cannot tell by their motion which is which when they part: the
-#: limb above them can.  A pair's own swap, without the limb above, still shows: its start and
-#: end save 64 or more each, against this per frame (a 120-frame one: 60).
+#: A frame whose pair is labelled otherwise than the pair above it (wrists and elbows, ankles
+#: and knees; elbows and knees against the shoulders and hips, taken as given) costs this.  Two
+#: points that meet (two wrists 10 px apart) cannot tell by their motion which is which when
+#: they part: the limb above them can.  A pair's own swap, without the limb above, still shows:
+#: its start and end save 64 or more each, against this per frame (a 120-frame one: 60).
 SWAP_PARENT_COST = 0.5
+#: The acceleration unit is at least this many times the tracks' white noise (whose second
+#: differences have a std of sqrt(6) x it): under more noise only larger jumps count.
+SWAP_NOISE_UNIT = 2 * np.sqrt(6.0)
+#: The pairs searched: the limbs'.  The shoulders and the hips are close in the image in side
+#: views, where a mirror labelling moves as smoothly as the given one; searched too, they were
+#: found swapped on 4 of the 8 clean benchmark cases at 5 px (91-164 frames), and took the legs
+#: with them.
+SWAP_PARTS = ("elbow", "wrist", "knee", "ankle")
 
 
-def find_swaps(uv: np.ndarray, threshold_px: float) -> Swaps:
+def find_swaps(uv: np.ndarray, threshold_px: float, noise_px: float | None = None) -> Swaps:
     """Left/right swaps of ``uv`` (N, 16, 2) pixels (NaN for missing) that last any number of
-    frames (module docstring); ``threshold_px`` as :func:`find_glitches` uses (NaN: none).
+    frames (module docstring); ``threshold_px`` as :func:`find_glitches` uses (NaN or 0: no
+    search); ``noise_px`` the tracks' white noise (:func:`estimate_noise_px` when None).
 
-    Per mirror pair, the labelling of each frame (as given, or exchanged) is chosen by
-    second-order dynamic programming (:func:`~humanimation.lift.viterbi.viterbi2`) on the
-    pair's two tracks (gaps interpolated): squared accelerations in units of a quarter of
-    ``threshold_px``, plus :data:`SWAP_TOGGLE_COST` per change of labelling (and
-    :data:`SWAP_UNARY` per exchanged frame).  A swap's start and end
-    are jumps of both points, each to where the other was, which exchanging removes; legs
-    that really cross pass each other with their speed, which exchanging would reverse.
+    Per searched mirror pair (:data:`SWAP_PARTS`, each after the one above it), the labelling
+    of each frame (as given, or exchanged) is chosen by second-order dynamic programming
+    (:func:`~humanimation.lift.viterbi.viterbi2`) on the pair's two tracks (gaps
+    interpolated): squared accelerations in units of a quarter of ``threshold_px`` (at least
+    :data:`SWAP_NOISE_UNIT` x the noise), plus :data:`SWAP_TOGGLE_COST` per change of
+    labelling, :data:`SWAP_PARENT_COST` per frame labelled otherwise than the pair above, and
+    :data:`SWAP_UNARY` per exchanged frame.
     """
-    from ..lift.viterbi import viterbi2
-
     uv = np.asarray(uv, dtype=float)
     N = uv.shape[0]
     swapped = np.zeros((N, len(MIRROR_PAIRS)), dtype=bool)
     if N < 3 or not np.isfinite(threshold_px) or threshold_px <= 0:
         return Swaps(swapped, float(threshold_px))
+    if noise_px is None:
+        noise_px = estimate_noise_px(uv)
+    unit = max(threshold_px / 4.0, SWAP_NOISE_UNIT * noise_px)
+    filled, _ = interpolate_gaps(uv)
+    pair_of = {j: p for p, pair in enumerate(MIRROR_PAIRS) for j in pair}
+    searched = [p for p, (r, _) in enumerate(MIRROR_PAIRS) if JOINT_NAMES[r].removeprefix("right_") in SWAP_PARTS]
+    state_coord = np.zeros((N, 2, 1))
+    state_coord[:, 1] = 1.0                             # a toggle moves it by 1: costs w_vel
+    for p in searched:                                  # MIRROR_PAIRS: each pair after the one above it
+        r, l = MIRROR_PAIRS[p]
+        if not np.isfinite(filled[:, [r, l]]).all():
+            continue
+        X = np.stack([np.concatenate([filled[:, r], filled[:, l]], axis=-1),
+                      np.concatenate([filled[:, l], filled[:, r]], axis=-1)], axis=1)   # (N, 2, 4)
+        unary = np.zeros((N, 2))
+        unary[:, 1] = SWAP_UNARY
+        above = swapped[:, pair_of[PARENTS[r]]]          # the shoulders and hips: as given
+        unary[np.arange(N), (~above).astype(int)] += SWAP_PARENT_COST
+        choice, _ = viterbi2(X, unary, w_acc=1.0 / unit ** 2, w_vel=SWAP_TOGGLE_COST, X_vel=state_coord)
+        swapped[:, p] = choice == 1
+    return Swaps(swapped, float(threshold_px))
     filled, _ = interpolate_gaps(uv)
     pair_of = {j: p for p, pair in enumerate(MIRROR_PAIRS) for j in pair}
     state_coord = np.zeros((N, 2, 1))
