@@ -287,23 +287,3 @@ def find_swaps(uv: np.ndarray, threshold_px: float, noise_px: float | None = Non
         choice, _ = viterbi2(X, unary, w_acc=1.0 / unit ** 2, w_vel=SWAP_TOGGLE_COST, X_vel=state_coord)
         swapped[:, p] = choice == 1
     return Swaps(swapped, float(threshold_px))
-    filled, _ = interpolate_gaps(uv)
-    pair_of = {j: p for p, pair in enumerate(MIRROR_PAIRS) for j in pair}
-    state_coord = np.zeros((N, 2, 1))
-    state_coord[:, 1] = 1.0                             # a toggle moves it by 1: costs w_vel
-    for p, (r, l) in enumerate(MIRROR_PAIRS):           # each pair after the one above it
-        if not np.isfinite(filled[:, [r, l]]).all():
-            continue
-        X = np.stack([np.concatenate([filled[:, r], filled[:, l]], axis=-1),
-                      np.concatenate([filled[:, l], filled[:, r]], axis=-1)], axis=1)   # (N, 2, 4)
-        unary = np.zeros((N, 2))
-        unary[:, 1] = SWAP_UNARY
-        above = pair_of.get(PARENTS[r])
-        if above is not None:
-            unary[np.arange(N), (~swapped[:, above]).astype(int)] += SWAP_PARENT_COST
-        choice, _ = viterbi2(X, unary, w_acc=(4.0 / threshold_px) ** 2, w_vel=SWAP_TOGGLE_COST, X_vel=state_coord)
-        state = choice == 1
-        if above is None and state.sum() > N / 2:       # the majority labelling is the detector's right one
-            state = ~state
-        swapped[:, p] = state
-    return Swaps(swapped, float(threshold_px))
