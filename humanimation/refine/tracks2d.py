@@ -10,8 +10,8 @@ centimetres and back in a few hundredths of a second; the near/far choices
 fit's smooth motion both pay for it, and the whole body around it bends.
 Measured (benchmarks/reconstruct.py --height-only --noise 2, with a glitch
 starting at 0.3 % / 1 % of the points: ``--glitches``), mean root-relative
-MPJPE 68.3 / 97.0 mm with the glitches lifted as they are, against 49.1
-without any (docs/methods.md, session 10).
+MPJPE 55.8 / 81.0 mm with the glitches lifted as they are, 49.2 / 51.4 with
+them found, against 49.3 without any (docs/methods.md, session 10).
 
 :func:`find_glitches` finds them without a model of the motion: a point is
 a glitch when it lies farther than a threshold from the running median of
@@ -41,6 +41,9 @@ their motion cannot tell which is which when they part, and the pair
 follows the pair above it (the elbows, the knees).  The limbs' pairs are
 searched, not the shoulders and hips (taken as given: in side views they
 are close, and a mirror labelling moves as smoothly as the given one).
+Measured (``--swaps 0.003``: per limb, a 5-60 frame swap of its two lower
+joints starts at 0.3 % of the frames): height only, 2 px 103.7 -> 49.1 mm;
+exact 2D and lengths 96.3 -> 23.4 (the same as without swaps).
 """
 
 from __future__ import annotations
