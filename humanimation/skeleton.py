@@ -60,11 +60,14 @@ EXPANSION_ORDER: tuple[int, ...] = tuple(JOINT_INDEX[n] for n in (
     "left_hip", "left_knee", "left_ankle",
 ))
 
-#: Left/right joint pairs (right index, left index).
+#: The parts that come in left/right pairs, each after the one above it.
+MIRROR_PARTS: tuple[str, ...] = ("shoulder", "elbow", "wrist", "hip", "knee", "ankle")
+#: Left/right joint pairs (right index, left index), in :data:`MIRROR_PARTS`' order.
 MIRROR_PAIRS: tuple[tuple[int, int], ...] = tuple(
-    (JOINT_INDEX["right_" + p], JOINT_INDEX["left_" + p])
-    for p in ("shoulder", "elbow", "wrist", "hip", "knee", "ankle")
+    (JOINT_INDEX["right_" + p], JOINT_INDEX["left_" + p]) for p in MIRROR_PARTS
 )
+#: Each paired joint's mirror joint (right <-> left).
+MIRROR_OF: dict[int, int] = {**{r: l for r, l in MIRROR_PAIRS}, **{l: r for r, l in MIRROR_PAIRS}}
 
 
 def bone_key(parent: int | str, child: int | str) -> str:

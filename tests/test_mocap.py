@@ -791,8 +791,7 @@ def test_synthetic_glitches_are_recorded_and_off_by_default():
     moved = np.linalg.norm(case.tracks.uv - plain.tracks.uv, axis=-1) > 0
     assert case.glitched.any() and np.array_equal(moved, case.glitched)   # the same noise; only glitches differ
     # every glitched point is on its mirror joint (a left/right swap) or 40-150 px off
-    from humanimation.skeleton import MIRROR_PAIRS
-    mirror = {**dict(MIRROR_PAIRS), **{l: r for r, l in MIRROR_PAIRS}}
+    from humanimation.skeleton import MIRROR_OF as mirror
     kinds = []
     for t, j in np.argwhere(case.glitched):
         off = np.linalg.norm(case.tracks.uv[t, j] - plain.tracks.uv[t, j])

@@ -5,7 +5,7 @@ import pytest
 
 from humanimation.refine import tracks2d
 from humanimation.refine.tracks2d import body_size_px, find_glitches, find_swaps
-from humanimation.skeleton import JOINT_INDEX, KEY_JOINTS
+from humanimation.skeleton import JOINT_INDEX, KEY_JOINTS, MIRROR_PAIRS, MIRROR_PARTS
 
 FPS = 120.0
 
@@ -135,7 +135,7 @@ def test_a_long_swap_is_found_and_exchanged_back():
     uv = _swap(clean, slice(60, 150))                       # 90 frames: far beyond any glitch window
     thr = tracks2d.jump_threshold_px(uv)
     s = find_swaps(uv, thr)
-    pairs = [tracks2d.JOINT_NAMES[r].removeprefix("right_") for r, _ in tracks2d.MIRROR_PAIRS]
+    pairs = list(MIRROR_PARTS)
     expected = np.zeros((len(uv), 6), bool)
     expected[60:150, pairs.index("knee")] = expected[60:150, pairs.index("ankle")] = True
     assert np.array_equal(s.swapped, expected)
@@ -151,7 +151,7 @@ def test_a_swap_over_most_of_the_clip_is_the_labelling():
     clean = _legs_apart(_tracks())
     uv = _swap(clean, slice(0, 160))                        # 160 of 240 frames
     s = find_swaps(uv, tracks2d.jump_threshold_px(uv))
-    knee = [r for r, _ in tracks2d.MIRROR_PAIRS].index(JOINT_INDEX["right_knee"])
+    knee = MIRROR_PARTS.index("knee")
     assert np.flatnonzero(s.swapped[:, knee]).tolist() == list(range(160, 240))
 
 
@@ -197,7 +197,7 @@ def test_points_that_meet_where_their_swap_ends_follow_the_limb_above(monkeypatc
     uv[:, rw] = np.stack([500 - gap, 480 + 0 * t], axis=-1)
     uv[:, lw] = np.stack([500 + gap, 480 + 0 * t], axis=-1)
     swapped_uv = _swap(uv, slice(60, 150), parts=("elbow", "wrist"))
-    pairs = [r for r, _ in tracks2d.MIRROR_PAIRS]
+    pairs = [r for r, _ in MIRROR_PAIRS]
     thr = tracks2d.jump_threshold_px(swapped_uv)
     s = find_swaps(swapped_uv, thr)
     assert np.flatnonzero(s.swapped[:, pairs.index(re)]).tolist() == list(range(60, 150))

@@ -26,7 +26,7 @@ import numpy as np
 from ..camera import Camera
 from ..errors import InputError
 from ..io import Tracks
-from ..skeleton import JOINT_INDEX, MIRROR_PAIRS, NUM_JOINTS, Skeleton, bone_lengths_from_joints
+from ..skeleton import JOINT_INDEX, MIRROR_OF, NUM_JOINTS, Skeleton, bone_lengths_from_joints
 from .asf import read_asf_amc
 from .bvh import read_bvh
 from .rigs import MappedClip, map_clip
@@ -232,16 +232,13 @@ def facing_direction(joints_world: np.ndarray) -> tuple[np.ndarray, int]:
 def _add_glitches(uv: np.ndarray, frac: float, rng: np.random.Generator) -> np.ndarray:
     """Glitches into ``uv`` (N, 16, 2) pixels, in place (see :func:`synthesize`); returns
     the (N, 16) mask of the points changed."""
-    mirror = {}
-    for r, l in MIRROR_PAIRS:
-        mirror[r], mirror[l] = l, r
     clean = uv.copy()
     N = len(uv)
     glitched = np.zeros(uv.shape[:2], dtype=bool)
     for t, j in np.argwhere(rng.random(uv.shape[:2]) < frac):
         span = slice(t, min(N, t + int(rng.integers(GLITCH_FRAMES[0], GLITCH_FRAMES[1] + 1))))
-        if j in mirror and rng.random() < 0.5:
-            uv[span, j] = clean[span, mirror[j]]
+        if j in MIRROR_OF and rng.random() < 0.5:
+            uv[span, j] = clean[span, MIRROR_OF[j]]
         else:
             angle = rng.uniform(0.0, 2 * np.pi)
             uv[span, j] = clean[span, j] + rng.uniform(*GLITCH_OFFSET_PX) * np.array([np.cos(angle), np.sin(angle)])

@@ -12,7 +12,7 @@ from ..skeleton import JOINT_INDEX, JOINT_NAMES, LIMB_BONES, Skeleton, bone_key
 from .butterworth import butterworth_lowpass
 from .proportions import key_triangle_depth_m, lengths_from_projections
 from .sequence import HEIGHT_CHAIN, KNOWN_LENGTH_SIGMA, LENGTH_PRIOR_SIGMA, chain_length_m, refine_sequence
-from .tracks2d import estimate_noise_px, find_glitches, find_swaps, interpolate_gaps, jump_threshold_px
+from .tracks2d import estimate_noise_px, find_glitches, find_swaps, interpolate_gaps
 
 #: Floor on the reprojection sigma, pixels (tracks are never better than this).
 MIN_SIGMA_PX = 0.5
@@ -198,7 +198,7 @@ def lift_sequence(uv: np.ndarray, camera: Camera, skeleton_prior: Skeleton, *, f
     glitches = find_glitches(uv, fps, noise_px)
     if glitches.mask.any():
         uv = np.where(glitches.mask[..., None], np.nan, uv)
-    swaps = find_swaps(uv, jump_threshold_px(uv, noise_px), noise_px)
+    swaps = find_swaps(uv, glitches.threshold_px, noise_px)
     if swaps.swapped.any():
         uv = swaps.apply(uv)
         confidence = None if confidence is None else swaps.apply(confidence)

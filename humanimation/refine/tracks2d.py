@@ -54,7 +54,7 @@ import numpy as np
 from scipy.ndimage import median_filter
 
 from ..lift.viterbi import viterbi2
-from ..skeleton import JOINT_NAMES, KEY_JOINTS, MIRROR_PAIRS, PARENTS
+from ..skeleton import JOINT_NAMES, KEY_JOINTS, MIRROR_PAIRS, MIRROR_PARTS, PARENTS
 
 #: Longest glitch found, seconds (the running median's half-window): about one
 #: frame at 30 fps, two at 60, four at 120.
@@ -223,8 +223,7 @@ class Swaps:
 
     def summary(self) -> dict:
         """For the motion file's diagnostics (docs/formats.md)."""
-        names = [JOINT_NAMES[r].removeprefix("right_") for r, _ in MIRROR_PAIRS]
-        return {"frames_per_pair": {n: int(c) for n, c in zip(names, self.swapped.sum(axis=0)) if c},
+        return {"frames_per_pair": {n: int(c) for n, c in zip(MIRROR_PARTS, self.swapped.sum(axis=0)) if c},
                 "threshold_px": None if not np.isfinite(self.threshold_px) else round(self.threshold_px, 2)}
 
 
@@ -274,10 +273,10 @@ def find_swaps(uv: np.ndarray, threshold_px: float, noise_px: float | None = Non
     unit = max(threshold_px / 4.0, SWAP_NOISE_UNIT * noise_px)
     filled, _ = interpolate_gaps(uv)
     pair_of = {j: p for p, pair in enumerate(MIRROR_PAIRS) for j in pair}
-    searched = [p for p, (r, _) in enumerate(MIRROR_PAIRS) if JOINT_NAMES[r].removeprefix("right_") in SWAP_PARTS]
+    searched = [MIRROR_PARTS.index(part) for part in SWAP_PARTS]
     state_coord = np.zeros((N, 2, 1))
     state_coord[:, 1] = 1.0                             # a toggle moves it by 1: costs w_vel
-    for p in searched:                                  # MIRROR_PAIRS: each pair after the one above it
+    for p in searched:                                  # MIRROR_PARTS: each pair after the one above it
         r, l = MIRROR_PAIRS[p]
         if not np.isfinite(filled[:, [r, l]]).all():
             continue
