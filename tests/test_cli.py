@@ -108,6 +108,30 @@ def test_reconstruct_without_a_camera_says_which_focal_it_used(tmp_path):
     assert focal_line(m) == "no camera file: focal length 1088 px, the default (0.85 x the larger image side)"
 
 
+def test_reconstruct_says_what_it_cleaned_off_the_tracks(tmp_path, capsys):
+    from humanimation.commands.reconstruct import cleaning_line
+    from humanimation.io import load_motion, save_camera, save_tracks
+    from humanimation.mocap.synthetic import load_mapped_clip, shared_data_dir, synthesize
+    clip = load_mapped_clip(shared_data_dir() / "mocap" / "cmu_02_01_walk.bvh")
+    case = synthesize(clip.joints_world[:120], clip.fps, yaw_deg=60.0, noise_px=2.0, glitch_frac=0.01,
+                      swap_frac=0.01, rng=1)
+    save_tracks(tmp_path / "t.json", case.tracks)
+    save_camera(tmp_path / "c.json", case.camera)
+    assert main(["reconstruct", str(tmp_path / "t.json"), "--camera", str(tmp_path / "c.json"), "--height-m", "1.7",
+                 "-o", str(tmp_path / "m.json"), "--quiet"]) == 0
+    err = capsys.readouterr().err
+    line = [x for x in err.splitlines() if x.startswith("tracks cleaned: ")]
+    assert len(line) == 1 and "glitches lifted as missing points (" in line[0]
+    assert "left/right swaps exchanged back (knees " in line[0]
+    m = load_motion(tmp_path / "m.json")
+    assert line[0] == cleaning_line(m)
+    assert m.diagnostics["glitches"]["points"] > 0 and m.diagnostics["swaps"]["frames_per_pair"]
+    m.diagnostics.update(glitches={"per_joint": {}}, swaps={"frames_per_pair": {}})
+    assert cleaning_line(m) is None
+    m.diagnostics.update(glitches={"per_joint": {"head": 1}})
+    assert cleaning_line(m) == "tracks cleaned: 1 glitch lifted as missing points (head 1)"
+
+
 def test_demo_writes_its_files(tmp_path, capsys):
     code = main(["demo", "-o", str(tmp_path / "d"), "--clip", "cmu-walk", "--method", "global", "--no-movie"])
     out = capsys.readouterr().out

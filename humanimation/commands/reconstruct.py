@@ -57,10 +57,32 @@ def run(args) -> int:
                              progress=bar)
     save_motion(out, motion, force=True)
     print(summary_line(out, motion), file=sys.stderr)
-    note = focal_line(motion)
-    if note:
-        print(note, file=sys.stderr)
+    for line in note_lines(motion):
+        print(line, file=sys.stderr)
     return 0
+
+
+def note_lines(motion) -> list[str]:
+    """What a command says after a reconstruction besides its summary: the focal length's
+    origin (:func:`focal_line`) and what was cleaned off the tracks (:func:`cleaning_line`)."""
+    return [line for line in (focal_line(motion), cleaning_line(motion)) if line]
+
+
+def cleaning_line(motion) -> str | None:
+    """The glitches lifted as missing and the left/right swaps exchanged back
+    (``diagnostics.glitches`` / ``swaps``, docs/formats.md); None when there were none."""
+    d = motion.diagnostics
+    parts = []
+    glitches = (d.get("glitches") or {}).get("per_joint") or {}
+    if glitches:
+        n = sum(glitches.values())
+        each = ", ".join(f"{k} {v}" for k, v in glitches.items())
+        parts.append(f"{n} glitch{'es' if n != 1 else ''} lifted as missing points ({each})")
+    swaps = (d.get("swaps") or {}).get("frames_per_pair") or {}
+    if swaps:
+        each = ", ".join(f"{k}s {v} frames" for k, v in swaps.items())
+        parts.append(f"left/right swaps exchanged back ({each})")
+    return "tracks cleaned: " + "; ".join(parts) if parts else None
 
 
 def focal_line(motion) -> str | None:

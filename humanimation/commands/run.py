@@ -83,8 +83,7 @@ def run(args) -> int:
     r = paths["track_result"]
     print(f"wrote {paths['tracks']} ({r.tracks.n_frames} frames, {100 * r.tracks.visible().mean():.1f}% of points "
           f"seen), {paths['motion']}, {paths['sheet']}", file=sys.stderr)
-    from .reconstruct import focal_line
-    note = focal_line(paths["motion_obj"])
-    if note:
-        print(note, file=sys.stderr)
+    from .reconstruct import note_lines
+    for line in note_lines(paths["motion_obj"]):
+        print(line, file=sys.stderr)
     return 0
