@@ -61,8 +61,11 @@ from ..skeleton import JOINT_NAMES, KEY_JOINTS, MIRROR_PAIRS, MIRROR_PARTS, PARE
 GLITCH_S = 1.0 / 30.0
 #: A point is a glitch beyond this fraction of the body's image size (the key
 #: triangle's longest side, about a shoulder width: ~18 cm on the body) from
-#: its track's running median.  At 120 fps a wrist through the fastest turn of
-#: the shared clips' motions lies 1-3 cm off that median.
+#: its track's running median.  Measured on the 7 shared mocap clips (3D, no
+#: noise; the hops' rest-pose first frame left out), the largest distance of a
+#: joint from its running median: 1.1-8.0 cm at 120 fps (9 frames; 99.9th
+#: percentile 0.4-3.5 cm), 0.7-7.8 at 60 (5), 0.8-25.7 at 30 (3 frames: the
+#: dance's knee, the one real point found at that rate; 99.9th percentile 0.5-6.0).
 GLITCH_BODY_FRACTION = 0.5
 #: ... and beyond this many times the tracks' white noise (pixels).
 GLITCH_NOISE_FACTOR = 8.0
