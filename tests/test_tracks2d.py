@@ -142,6 +142,11 @@ def test_a_long_swap_is_found_and_exchanged_back():
     assert s.summary()["frames_per_pair"] == {"knee": 90, "ankle": 90}
     assert np.array_equal(s.apply(uv), clean)
     assert s.joint_mask().sum() == 4 * 90
+    # per-point arrays (a confidence, (N, 16)) are exchanged the same way
+    conf = np.tile(np.arange(16.0), (len(uv), 1))
+    back = s.apply(conf)
+    rk, lk = JOINT_INDEX["right_knee"], JOINT_INDEX["left_knee"]
+    assert back[100, rk] == lk and back[100, lk] == rk and back[10, rk] == rk and back[100, 0] == 0
     assert not find_glitches(uv, FPS).mask[60:150].any()   # the glitch search does not see it
 
 
