@@ -217,3 +217,20 @@ def test_no_swap_search_without_a_threshold():
     assert tracks2d.jump_threshold_px(uv) == 0.0
     for thr in (0.0, float("nan")):
         assert not find_swaps(uv, thr).swapped.any()
+
+
+def test_points_that_jump_alone_start_no_swap(monkeypatch):
+    """The shared lambada (2 180 frames, 120 fps) with 1 % glitches: two glitches the glitch
+    search leaves (a knee marked on the other knee's place, 40 px off, just under the 42 px
+    threshold), 35 frames apart, are no swap's start and end; any frame allowed to toggle, they
+    were taken for a 34-frame swap of the knees."""
+    from humanimation.mocap.synthetic import load_mapped_clip, shared_data_dir, synthesize
+
+    clip = load_mapped_clip(sorted((shared_data_dir() / "mocap" / "asfamc").glob("*lambada*.amc"))[0])
+    case = synthesize(clip.joints_world, clip.fps, yaw_deg=0, noise_px=2.0, glitch_frac=0.01, rng=0)
+    uv = case.tracks.uv.copy()
+    g = find_glitches(uv, clip.fps)
+    uv[g.mask] = np.nan
+    assert not find_swaps(uv, g.threshold_px).swapped.any()
+    monkeypatch.setattr(tracks2d, "SWAP_CROSS_RATIO", 1e9)           # any frame may toggle
+    assert find_swaps(uv, g.threshold_px).summary()["frames_per_pair"] == {"knee": 34}

@@ -137,6 +137,11 @@ def body_size_px(uv: np.ndarray) -> float:
     return float(np.median(longest)) if longest.size else float("nan")
 
 
+def glitch_window(fps: float) -> int:
+    """The running median's length, frames: 2 K + 1 with K = ``GLITCH_S`` x ``fps`` (at least 1)."""
+    return 2 * max(1, int(round(GLITCH_S * fps))) + 1
+
+
 def jump_threshold_px(uv: np.ndarray, noise_px: float | None = None) -> float:
     """How far, pixels, a point must jump to be a glitch or a swap: ``GLITCH_BODY_FRACTION`` x
     :func:`body_size_px`, at least ``GLITCH_NOISE_FACTOR`` x the white noise ``noise_px``
@@ -175,8 +180,7 @@ def find_glitches(uv: np.ndarray, fps: float, noise_px: float | None = None) -> 
     """
     uv = np.asarray(uv, dtype=float)
     N = uv.shape[0]
-    half = max(1, int(round(GLITCH_S * fps)))
-    window = 2 * half + 1
+    window = glitch_window(fps)
     none = np.zeros(uv.shape[:2], dtype=bool)
     if N < window:
         return Glitches(none, float("nan"), window, f"{N} frames: fewer than the {window}-frame window")
@@ -237,6 +241,15 @@ class Swaps:
 SWAP_TOGGLE_COST = 16.0
 #: A frame labelled as exchanged costs this: of two labellings that move alike, the one as given.
 SWAP_UNARY = 1e-3
+#: The labelling may change only between frames where exchanging the labels makes both tracks
+#: continue -- the two points' moves, each to where the other was, sum to less than this
+#: fraction of their moves as labelled -- or where both sums are under the threshold (the two
+#: points close: which is which is open there).  A point that jumps alone (a glitch longer than
+#: the glitch search's window: 3 frames at 30 fps) or onto its mirror joint's place is no
+#: swap's start.  Without this rule, such jumps the glitch search left were paired into false
+#: swaps of up to 66 frames: on the 7 shared clips at full length, 120 and 30 fps, yaw 0 / 60 /
+#: 90, 2 and 5 px with 1 % glitches, 23 of the 84 cases had some; with it, 1 (9 frames).
+SWAP_CROSS_RATIO = 0.5
 #: A frame whose pair is labelled otherwise than the pair above it (wrists and elbows, ankles
 #: and knees; elbows and knees against the shoulders and hips, taken as given) costs this.  Two
 #: points that meet (two wrists 10 px apart) cannot tell by their motion which is which when
@@ -278,17 +291,23 @@ def find_swaps(uv: np.ndarray, threshold_px: float, noise_px: float | None = Non
     pair_of = {j: p for p, pair in enumerate(MIRROR_PAIRS) for j in pair}
     searched = [MIRROR_PARTS.index(part) for part in SWAP_PARTS]
     state_coord = np.zeros((N, 2, 1))
-    state_coord[:, 1] = 1.0                             # a toggle moves it by 1: costs w_vel
+    state_coord[:, 1] = 1.0                             # a toggle moves it by 1: costs w_vel per transition
     for p in searched:                                  # MIRROR_PARTS: each pair after the one above it
         r, l = MIRROR_PAIRS[p]
         if not np.isfinite(filled[:, [r, l]]).all():
             continue
         X = np.stack([np.concatenate([filled[:, r], filled[:, l]], axis=-1),
                       np.concatenate([filled[:, l], filled[:, r]], axis=-1)], axis=1)   # (N, 2, 4)
+        ur, ul = filled[:, r], filled[:, l]
+        stay = np.linalg.norm(np.diff(ur, axis=0), axis=-1) + np.linalg.norm(np.diff(ul, axis=0), axis=-1)
+        cross = np.linalg.norm(ur[1:] - ul[:-1], axis=-1) + np.linalg.norm(ul[1:] - ur[:-1], axis=-1)
+        may_toggle = (cross < SWAP_CROSS_RATIO * stay) | (np.maximum(cross, stay) < threshold_px)
+        toggle_cost = np.where(may_toggle, SWAP_TOGGLE_COST, 1e9)
         unary = np.zeros((N, 2))
         unary[:, 1] = SWAP_UNARY
-        above = swapped[:, pair_of[PARENTS[r]]]          # the shoulders and hips: as given
+        # the pair above (the trunk's joints, unpaired, and the unsearched pairs: as given)
+        above = swapped[:, pair_of[PARENTS[r]]] if PARENTS[r] in pair_of else np.zeros(N, dtype=bool)
         unary[np.arange(N), (~above).astype(int)] += SWAP_PARENT_COST
-        choice, _ = viterbi2(X, unary, w_acc=1.0 / unit ** 2, w_vel=SWAP_TOGGLE_COST, X_vel=state_coord)
+        choice, _ = viterbi2(X, unary, w_acc=1.0 / unit ** 2, w_vel=toggle_cost, X_vel=state_coord)
         swapped[:, p] = choice == 1
     return Swaps(swapped, float(threshold_px))
