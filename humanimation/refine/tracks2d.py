@@ -35,8 +35,9 @@ where it starts and ends, both joints of a mirror pair jump, each to where
 the other was.  :func:`find_swaps` chooses each pair's labelling per frame
 (as given, or exchanged) by second-order dynamic programming on the pair's
 two tracks: exchanging removes those jumps' accelerations and pays a toggle
-cost; legs that really cross pass each other with their speed, which
-exchanging would reverse.  Where two points meet (two wrists 10 px apart),
+cost, and the labelling may change only where both points jump, each to
+where the other was (or where the two are close); legs that really cross
+pass each other with their speed, which exchanging would reverse.  Where two points meet (two wrists 10 px apart),
 their motion cannot tell which is which when they part, and the pair
 follows the pair above it (the elbows, the knees).  The limbs' pairs are
 searched, not the shoulders and hips (taken as given: in side views they
