@@ -37,9 +37,10 @@ the other was.  :func:`find_swaps` chooses each pair's labelling per frame
 two tracks: exchanging removes those jumps' accelerations and pays a toggle
 cost, and the labelling may change only where both points jump, each to
 where the other was (or where the two are close); legs that really cross
-pass each other with their speed, which exchanging would reverse.  Where two points meet (two wrists 10 px apart),
-their motion cannot tell which is which when they part, and the pair
-follows the pair above it (the elbows, the knees).  The limbs' pairs are
+pass each other with their speed, which exchanging would reverse.  Where
+two points meet (two wrists 10 px apart), their motion cannot tell which is
+which when they part, and the pair follows the pair above it (the elbows,
+the knees).  The limbs' pairs are
 searched, not the shoulders and hips (taken as given: in side views they
 are close, and a mirror labelling moves as smoothly as the given one).
 Measured (``--swaps 0.003``: per limb, a 5-60 frame swap of its two lower
@@ -297,13 +298,12 @@ def find_swaps(uv: np.ndarray, threshold_px: float, noise_px: float | None = Non
         r, l = MIRROR_PAIRS[p]
         if not np.isfinite(filled[:, [r, l]]).all():
             continue
-        X = np.stack([np.concatenate([filled[:, r], filled[:, l]], axis=-1),
-                      np.concatenate([filled[:, l], filled[:, r]], axis=-1)], axis=1)   # (N, 2, 4)
         ur, ul = filled[:, r], filled[:, l]
+        X = np.stack([np.concatenate([ur, ul], axis=-1), np.concatenate([ul, ur], axis=-1)], axis=1)   # (N, 2, 4)
         stay = np.linalg.norm(np.diff(ur, axis=0), axis=-1) + np.linalg.norm(np.diff(ul, axis=0), axis=-1)
         cross = np.linalg.norm(ur[1:] - ul[:-1], axis=-1) + np.linalg.norm(ul[1:] - ur[:-1], axis=-1)
         may_toggle = (cross < SWAP_CROSS_RATIO * stay) | (np.maximum(cross, stay) < threshold_px)
-        toggle_cost = np.where(may_toggle, SWAP_TOGGLE_COST, 1e9)
+        toggle_cost = np.where(may_toggle, SWAP_TOGGLE_COST, 1e9)          # 1e9: no toggle there
         unary = np.zeros((N, 2))
         unary[:, 1] = SWAP_UNARY
         # the pair above (the trunk's joints, unpaired, and the unsearched pairs: as given)
