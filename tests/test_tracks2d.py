@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from humanimation.refine import tracks2d
-from humanimation.refine.tracks2d import body_size_px, find_glitches, find_swaps
+from humanimation.refine.tracks2d import key_triangle_size_px, find_glitches, find_swaps
 from humanimation.skeleton import JOINT_INDEX, KEY_JOINTS, MIRROR_PAIRS, MIRROR_PARTS
 
 FPS = 120.0
@@ -29,8 +29,8 @@ def test_body_size_is_the_key_triangles_longest_side():
     uv = _tracks(noise_px=0.0)
     key = uv[:, list(KEY_JOINTS)]
     longest = np.max([np.linalg.norm(key[:, a] - key[:, b], axis=-1) for a, b in ((0, 1), (0, 2), (1, 2))], axis=0)
-    assert body_size_px(uv) == pytest.approx(np.median(longest))
-    assert 70 < body_size_px(uv) < 130
+    assert key_triangle_size_px(uv) == pytest.approx(np.median(longest))
+    assert 70 < key_triangle_size_px(uv) < 130
 
 
 def test_smooth_motion_has_no_glitches():
@@ -40,7 +40,7 @@ def test_smooth_motion_has_no_glitches():
     assert g.window_frames == 9
     assert find_glitches(_tracks(), 30.0).window_frames == 3
     # the threshold: half the body's size (noise 1 px: 8 px is lower)
-    assert g.threshold_px == pytest.approx(tracks2d.GLITCH_BODY_FRACTION * body_size_px(_tracks()))
+    assert g.threshold_px == pytest.approx(tracks2d.GLITCH_BODY_FRACTION * key_triangle_size_px(_tracks()))
 
 
 def test_short_jumps_are_glitches_and_a_step_is_not():
@@ -95,7 +95,7 @@ def test_the_threshold_follows_the_noise_when_the_noise_is_large():
     uv = _tracks(noise_px=8.0)
     g = find_glitches(uv, FPS)
     assert g.threshold_px == pytest.approx(tracks2d.GLITCH_NOISE_FACTOR * tracks2d.estimate_noise_px(uv))
-    assert g.threshold_px > tracks2d.GLITCH_BODY_FRACTION * body_size_px(uv)
+    assert g.threshold_px > tracks2d.GLITCH_BODY_FRACTION * key_triangle_size_px(uv)
 
 
 def test_when_nothing_is_searched_it_says_why(monkeypatch):

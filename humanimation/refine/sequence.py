@@ -115,6 +115,7 @@ def chain_length_m(lengths_m, chain: dict[str, float] = HEIGHT_CHAIN) -> float:
     ``lengths_m`` ({bone key: metres}), metres."""
     return float(sum(w * lengths_m[k] for k, w in chain.items()))
 
+
 GROUP_NAMES: tuple[str, ...] = BONE_KEYS
 BONE_GROUP = np.arange(len(BONE_KEYS))
 #: (right bone, left bone) index pairs for the symmetry prior.

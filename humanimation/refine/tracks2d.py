@@ -129,9 +129,12 @@ class Glitches:
                 "window_frames": self.window_frames, "skipped": self.skipped}
 
 
-def body_size_px(uv: np.ndarray) -> float:
+def key_triangle_size_px(uv: np.ndarray) -> float:
     """The body's size in the image, pixels: the median over frames of the key triangle's
-    longest side (``uv`` (N, 16, 2) pixels, NaN for missing); NaN when no frame has it."""
+    longest side (``uv`` (N, 16, 2) pixels, NaN for missing); NaN when no frame has it.
+    Unlike the tracker's per-frame :func:`humanimation.track.constraints.body_size_px` (the
+    bounding box of one frame's points, which grows and shrinks with the limbs' pose), it
+    does not change with what the arms and legs do."""
     key = uv[:, list(KEY_JOINTS)]
     sides = np.stack([np.linalg.norm(key[:, a] - key[:, b], axis=-1) for a, b in ((0, 1), (0, 2), (1, 2))], axis=1)
     longest = sides.max(axis=1)
@@ -146,11 +149,11 @@ def glitch_window(fps: float) -> int:
 
 def jump_threshold_px(uv: np.ndarray, noise_px: float | None = None) -> float:
     """How far, pixels, a point must jump to be a glitch or a swap: ``GLITCH_BODY_FRACTION`` x
-    :func:`body_size_px`, at least ``GLITCH_NOISE_FACTOR`` x the white noise ``noise_px``
+    :func:`key_triangle_size_px`, at least ``GLITCH_NOISE_FACTOR`` x the white noise ``noise_px``
     (:func:`estimate_noise_px` when None).  NaN when no frame shows the whole key triangle."""
     if noise_px is None:
         noise_px = estimate_noise_px(uv)
-    return max(GLITCH_BODY_FRACTION * body_size_px(uv), GLITCH_NOISE_FACTOR * noise_px)
+    return max(GLITCH_BODY_FRACTION * key_triangle_size_px(uv), GLITCH_NOISE_FACTOR * noise_px)
 
 
 def _out_and_back(candidates: np.ndarray, filled: np.ndarray, threshold: float) -> np.ndarray:
