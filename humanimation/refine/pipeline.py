@@ -6,7 +6,7 @@ import numpy as np
 
 from ..camera import Camera
 from ..checks import require_key_triangle_seen
-from ..lift.global_choice import key_triangle_path, lift_global
+from ..lift.global_choice import PLANTED_M_S, key_triangle_path, lift_global
 from ..lift.limits import trunk_frame
 from ..skeleton import JOINT_INDEX, JOINT_NAMES, LIMB_BONES, Skeleton, bone_key
 from .butterworth import butterworth_lowpass
@@ -107,6 +107,44 @@ ELEVATION_READ_FRAMES = 300
 #: 78 / 121), held everywhere 50.0, this rule 49.4; with the slack at 1.03, 49.2
 #: (noise seed 1: 49.7); no slack, 53.5 -> 50.6 (docs/methods.md).
 FOCAL_CHAIN_TOL = 0.08
+
+
+#: Hold planted ankles near one floor plane in the fit (:data:`~.sequence.FLOOR_SIGMA_M`).
+FLOOR = True
+#: A planted ankle stands still at least this long (seconds): at the top of a jump an
+#: ankle's image also stops, for a few hundredths of a second.
+PLANTED_MIN_S = 0.1
+
+
+def _long_runs(mask: np.ndarray, min_len: int) -> np.ndarray:
+    """(N,) bool: the True runs of ``mask`` (N,) at least ``min_len`` long."""
+    out = np.zeros_like(mask)
+    edges = np.flatnonzero(np.diff(np.concatenate([[0], mask.astype(np.int8), [0]])))
+    for a, b in zip(edges[::2], edges[1::2]):
+        if b - a >= min_len:
+            out[a:b] = True
+    return out
+
+
+def planted_mask(uv: np.ndarray, X: np.ndarray, camera: Camera, fps: float) -> np.ndarray:
+    """(N, 16) bool: the ankles whose image stands still (it moves less than
+    :data:`~humanimation.lift.global_choice.PLANTED_M_S` at the hips' median depth in X,
+    (N, 16, 3) metres) from the frame before or to the frame after, for at least
+    :data:`PLANTED_MIN_S` -- a foot on the floor.
+    uv (N, 16, 2) pixels, NaN where unseen (never planted)."""
+    N = len(uv)
+    out = np.zeros(uv.shape[:2], dtype=bool)
+    if N < 2:
+        return out
+    depth_m = float(np.nanmedian(X[:, [JOINT_INDEX["right_hip"], JOINT_INDEX["left_hip"]], 2]))
+    for name in ("right_ankle", "left_ankle"):
+        j = JOINT_INDEX[name]
+        speed = np.linalg.norm(np.diff(uv[:, j], axis=0), axis=-1) * depth_m / camera.focal_px * fps
+        still = np.nan_to_num(speed, nan=np.inf) < PLANTED_M_S
+        out[1:, j] |= still
+        out[:-1, j] |= still
+        out[:, j] = _long_runs(out[:, j], max(2, int(round(PLANTED_MIN_S * fps))))
+    return out
 
 
 def _median_elevation_deg(up: np.ndarray) -> float:
@@ -259,8 +297,12 @@ def lift_sequence(uv: np.ndarray, camera: Camera, skeleton_prior: Skeleton, *, f
                     "focal_rejected": None, **_view_diagnostics(elevation, legs_elevation, limb_factor, chain_slack),
                     "estimated_bone_lengths_m": dict(skeleton_prior.bone_lengths_m),
                     "estimated_focal_px": float(camera.focal_px)}, skeleton_prior, camera
+    # planted: from the low-passed tracks (white noise alone moves a point faster than a foot)
+    floor = planted_mask(np.where(np.isfinite(uv), uv_choose, np.nan), X0, camera, fps) if FLOOR else None
+
     def fit(with_focal: bool):
         return refine_sequence(X0, uv, camera, skeleton_prior, fps=fps, confidence=confidence, sigma_px=sigma_px,
+                               floor=floor,
                                estimate_focal=with_focal,
                                length_prior_sigma=KNOWN_LENGTH_SIGMA if lengths_known else LENGTH_PRIOR_SIGMA,
                                from_height=not lengths_known,
@@ -295,5 +337,8 @@ def lift_sequence(uv: np.ndarray, camera: Camera, skeleton_prior: Skeleton, *, f
         "focal_rejected": focal_rejected,
         "inferred_fraction": float(inferred.mean()),
         "inferred": inferred.astype(np.int8),   # (N, 16): 1 where the joint was not seen or was a glitch (placed by the fit)
+        "floor": res.floor,
     }
+    if floor is not None:
+        diag["planted"] = floor.astype(np.int8)  # (N, 16): 1 where an ankle was taken to stand on the floor
     return X, diag, skeleton, cam

@@ -85,6 +85,16 @@ ACCEL_M_S2 = 50.0
 
 
 SYMMETRY_SIGMA = 0.04
+#: A joint said to stand on the floor (a planted ankle) lies this far (metres) from one
+#: plane shared by the whole sequence, the plane's pose being three more unknowns
+#: (its normal's two tilts from the start's, and its offset); beyond ROBUST_SCALE
+#: sigmas the cost grows linearly (a heel raised, a foot on tip-toe).
+FLOOR_SIGMA_M = 0.04
+#: Prior on the floor normal's tilt away from its start (radians, each of two axes).
+FLOOR_TILT_SIGMA = 0.2
+#: ... about the line the planted feet lie along, when they do (a straight walk): the points
+#: do not tell that roll, the body's up does, so more tightly.
+FLOOR_ROLL_SIGMA = 0.05
 #: Levenberg-Marquardt iterations.  With the reprojection sigma at the white
 #: noise, further iterations cost accuracy (session 4, 4 / 6 / 8: height only 2 px
 #: 84.4 / 86.4 / 87.8 mm; lengths 2 px 54.0 / 55.2) and 4 were used; with it at 3 x
@@ -138,6 +148,11 @@ class RefineResult:
     success, reason, iterations, cost : the solver's outcome
     reprojection_px : mean distance of the fitted joints' images to the seen tracks, pixels
     bone_cv : mean over bones of the std/mean of their length over frames
+    floor : the floor term: ``used``, and why not (``reason``), or the points held to it,
+        how its normal started (``start``: "plane" / "line"), the fitted plane
+        (``normal_cam``: unit, camera frame, pointing up; ``offset_m``: n . X on the
+        plane), its turn from the start (``tilt_deg``) and the points' distances to it
+        (``distance_m_p50`` / ``_p90``)
     """
 
     joints_cam: np.ndarray
@@ -150,11 +165,13 @@ class RefineResult:
     cost: float
     reprojection_px: float
     bone_cv: float
+    floor: dict
+
 
 
 class _Problem:
     def __init__(self, uv_obs, weight, camera, skeleton_prior, fps, sigma_px, estimate_focal, accel_m_s2,
-                 length_sigma=0.08, from_height=False):
+                 length_sigma=0.08, from_height=False, floor=None):
         # per bone: the trunk's lengths are looser guesses than the limbs' when from a height
         trunk = np.array([k in TRUNK_BONES for k in BONE_KEYS])
         self.length_sigma = np.where(trunk & (length_sigma >= LENGTH_PRIOR_SIGMA),
@@ -183,8 +200,32 @@ class _Problem:
         self.nz = self.N * NUM_JOINTS
         self.ne = self.nz * 2
         self.ng = len(GROUP_NAMES)
-        self.n_params = self.nz + self.ne + self.ng + (1 if estimate_focal else 0)
+        # the floor: (frame, joint) of the points on it, the normal's start n0 (pointing up,
+        # camera frame) with two directions u1, u2 to tilt it by, and the offset's start
+        self.floor = floor
+        self.nfl = 0 if floor is None else 3
+        if floor is not None:
+            n0 = floor.normal0 / np.linalg.norm(floor.normal0)
+            # the tilts: along the points' line (free-ish) and the roll about it (held), or any two
+            a = floor.along if floor.along is not None else (
+                np.array([1.0, 0.0, 0.0]) if abs(n0[0]) < 0.9 else np.array([0.0, 1.0, 0.0]))
+            u1 = a - (a @ n0) * n0
+            u1 /= np.linalg.norm(u1)
+            self.floor_basis = (n0, u1, np.cross(n0, u1))
+            self.floor_tilt_sigma = np.array([FLOOR_TILT_SIGMA, FLOOR_TILT_SIGMA if floor.along is None
+                                              else FLOOR_ROLL_SIGMA])
+        self.n_params = self.nz + self.ne + self.ng + self.nfl + (1 if estimate_focal else 0)
         self._build_structure()
+
+    def floor_normal(self, x):
+        """The floor's unit normal (3,) and its derivatives (3, 2) by the two tilts."""
+        n0, u1, u2 = self.floor_basis
+        a, b = x[self.nz + self.ne + self.ng:self.nz + self.ne + self.ng + 2]
+        m = n0 + a * u1 + b * u2
+        nm = np.linalg.norm(m)
+        n = m / nm
+        P = (np.eye(3) - np.outer(n, n)) / nm
+        return n, np.stack([P @ u1, P @ u2], axis=1)
 
     # parameter vector: [z (N,16), e (N,16,2), g (G), logf?]
     def split(self, x):
@@ -263,6 +304,22 @@ class _Problem:
             self.r_foc = r0
             rows.append(np.array([r0])); cols.append(np.array([fi]))
             r0 += 1
+        # 6. the floor: residual k on z, e of its point, the plane's three unknowns, logf;
+        #    then the prior on the normal's two tilts
+        self.r_floor = r0
+        if self.floor is not None:
+            ft, fj = self.floor.frames, self.floor.joints
+            K = len(ft)
+            fl = self.nz + self.ne + self.ng + np.arange(3)
+            rk = r0 + np.arange(K)
+            rows.append(rk); cols.append(zi[ft, fj])
+            rows.append(np.repeat(rk, 2)); cols.append(ei[ft, fj].reshape(-1))
+            rows.append(np.repeat(rk, 3)); cols.append(np.tile(fl, K))
+            if self.estimate_focal:
+                rows.append(rk); cols.append(np.full(K, fi))
+            r0 += K
+            rows.append(r0 + np.arange(2)); cols.append(fl[:2])
+            r0 += 2
         self.n_res = r0
         self.rows = np.concatenate(rows)
         self.cols = np.concatenate(cols)
@@ -361,10 +418,78 @@ class _Problem:
         if self.estimate_focal:
             res.append(np.array([(logf - np.log(self.f0)) / FOCAL_PRIOR_SIGMA]))
             vals.append(np.array([1.0 / FOCAL_PRIOR_SIGMA]))
+        # 6. the floor
+        if self.floor is not None:
+            ft, fj = self.floor.frames, self.floor.joints
+            o = self.nz + self.ne + self.ng
+            n, dn = self.floor_normal(x)
+            P = X[ft, fj]                                               # (K, 3)
+            res.append((P @ n - x[o + 2]) / FLOOR_SIGMA_M)
+            if with_jac:
+                vals.append((dXdz[ft, fj] @ n) / FLOOR_SIGMA_M)
+                vals.append((np.einsum("kia,i->ka", dXde[ft, fj], n) / FLOOR_SIGMA_M).reshape(-1))
+                vals.append((np.column_stack([P @ dn, -np.ones(len(ft))]) / FLOOR_SIGMA_M).reshape(-1))
+                if self.estimate_focal:
+                    vals.append((dXdf[ft, fj] @ n) / FLOOR_SIGMA_M)
+            res.append(x[o:o + 2] / self.floor_tilt_sigma)
+            vals.append(1.0 / self.floor_tilt_sigma)
         r = np.concatenate(res)
         if not with_jac:
             return r
         return r, self._csc(np.concatenate(vals))
+
+
+#: At least this many floor points (frame, joint) for a floor term.
+MIN_FLOOR_POINTS = 10
+#: ... spread at least this much (metres, standard deviation) along the floor's second
+#: direction: about a metre's span.
+FLOOR_MIN_SPREAD_M = 0.25
+
+
+@dataclass
+class FloorPoints:
+    """The points held near the floor: frames, joints (K,) int; the plane's start: normal0
+    (3,) unit, camera frame, pointing from the floor into the body; offset0 metres
+    (the plane is n . X = offset)."""
+
+    frames: np.ndarray
+    joints: np.ndarray
+    normal0: np.ndarray
+    offset0: float
+    along: np.ndarray | None = None        # (3,) unit: the line the points lie along, if they do
+
+
+def _floor_points(floor, X0) -> tuple[FloorPoints | None, str]:
+    """The floor term's points and start from a (N, 16) bool mask and the start X0 (N, 16, 3)
+    metres, and what was done.  The points as X0 has them spread over a plane (standard
+    deviation at least FLOOR_MIN_SPREAD_M along two directions): the normal starts as their
+    least-squares plane's; along a line only (a straight walk): as the body's median up
+    (mid-ankle -> neck) with its component along the line removed; in one place: no floor
+    term (feet that stay put do not tell the floor's tilt, and the body's up for it was
+    measured to hurt: docs/methods.md, session 11)."""
+    if floor is None:
+        return None, "off"
+    ft, fj = np.nonzero(np.asarray(floor, dtype=bool))
+    P = X0[ft, fj]
+    ok = np.isfinite(P).all(axis=-1)
+    ft, fj, P = ft[ok], fj[ok], P[ok]
+    if len(ft) < MIN_FLOOR_POINTS:
+        return None, f"{len(ft)} planted ankle points (fewer than {MIN_FLOOR_POINTS})"
+    c = P.mean(axis=0)
+    _, sv, vt = np.linalg.svd(P - c, full_matrices=False)
+    spread = sv / np.sqrt(len(P))
+    if spread[0] < FLOOR_MIN_SPREAD_M:
+        return None, f"the planted feet stay in one place (spread {spread[0]:.2f} m)"
+    from ..skeleton import JOINT_INDEX as J
+    up = np.nanmedian(X0[:, J["neck"]] - 0.5 * (X0[:, J["right_ankle"]] + X0[:, J["left_ankle"]]), axis=0)
+    if spread[1] >= FLOOR_MIN_SPREAD_M:
+        n0, how = vt[2], "plane"
+    else:
+        n0, how = up - (up @ vt[0]) * vt[0], "line"
+    n0 = n0 / np.linalg.norm(n0)
+    if n0 @ up < 0:
+        n0 = -n0
+    return FloorPoints(ft, fj, n0, float(np.median(P @ n0)), vt[0] if how == "line" else None), how
 
 
 def _fill_missing(uv: np.ndarray, init_uv: np.ndarray) -> np.ndarray:
@@ -378,6 +503,7 @@ def refine_sequence(joints_init: np.ndarray, uv: np.ndarray, camera: Camera, ske
                     fps: float, confidence: np.ndarray | None = None, sigma_px: float = 2.0,
                     estimate_focal: bool = False, accel_m_s2: float = ACCEL_M_S2,
                     length_prior_sigma: float = LENGTH_PRIOR_SIGMA, from_height: bool = False,
+                    floor: np.ndarray | None = None,
                     max_iter: int = MAX_ITER, on_iteration=None) -> RefineResult:
     """Refine a lifted sequence against its tracks.
 
@@ -390,6 +516,9 @@ def refine_sequence(joints_init: np.ndarray, uv: np.ndarray, camera: Camera, ske
     fps : frames per second
     confidence : (N, 16) in [0, 1] or None
     sigma_px : expected 2D noise, pixels (sets the reprojection weight)
+    floor : optional (N, 16) bool, the joints that stand on the floor (planted ankles):
+        they are held near one plane, fitted too (``FLOOR_SIGMA_M``); fewer than
+        ``MIN_FLOOR_POINTS`` of them, or points all in one place, and there is no floor term
     on_iteration : optional callable ``(iteration, max_iter)``, called by the solver
     """
     uv = np.asarray(uv, dtype=float)
@@ -400,13 +529,16 @@ def refine_sequence(joints_init: np.ndarray, uv: np.ndarray, camera: Camera, ske
     w = np.where(seen, np.sqrt(np.clip(conf, 0, 1)) / sigma_px, 1.0 / MISSING_SIGMA_PX)
     init_uv = camera.project(X0)
     base_uv = _fill_missing(uv, init_uv)
+    floor_pts, floor_how = _floor_points(floor, X0)
     prob = _Problem(base_uv, w, camera, skeleton_prior, fps, sigma_px, estimate_focal, accel_m_s2,
-                    length_prior_sigma, from_height)
+                    length_prior_sigma, from_height, floor_pts)
     # start: ray length of the start joints; offsets that make the start point's pixel
     z0 = np.log(np.linalg.norm(X0, axis=-1))
     e0 = np.where(seen[..., None], np.nan_to_num(init_uv - base_uv), 0.0)
     g0 = prob.g0.copy()
-    x0 = np.concatenate([z0.ravel(), e0.ravel(), g0] + ([np.array([np.log(camera.focal_px)])] if estimate_focal else []))
+    fl0 = [] if floor_pts is None else [np.array([0.0, 0.0, floor_pts.offset0])]
+    x0 = np.concatenate([z0.ravel(), e0.ravel(), g0] + fl0
+                        + ([np.array([np.log(camera.focal_px)])] if estimate_focal else []))
 
     N16 = N * NUM_JOINTS
     # frame by frame (z, e_u, e_v per joint): a residual couples frames at most 2 apart,
@@ -420,6 +552,8 @@ def refine_sequence(joints_init: np.ndarray, uv: np.ndarray, camera: Camera, ske
     robust = np.zeros(prob.n_res, dtype=bool)
     robust[:2 * N16] = True
     robust[prob.r_acc:prob.r_len] = True
+    if floor_pts is not None:
+        robust[prob.r_floor:prob.r_floor + len(floor_pts.frames)] = True
     sol = solve_banded_lm(lambda x: prob.residuals(x, with_jac=True), x0, local_order=local_order,
                           global_idx=global_idx, bandwidth=2 * per_frame + 2, robust_rows=robust,
                           f_scale=ROBUST_SCALE, max_iter=max_iter, on_iteration=on_iteration)
@@ -430,10 +564,21 @@ def refine_sequence(joints_init: np.ndarray, uv: np.ndarray, camera: Camera, ske
     K = camera.K.copy()
     K[0, 0] = K[1, 1] = f
     cam = Camera(K, camera.image_size, camera.dist)
+    if floor_pts is None:
+        floor_info = {"used": False, "reason": floor_how}
+    else:
+        n_fit, _ = prob.floor_normal(sol.x)
+        d_fit = float(sol.x[prob.nz + prob.ne + prob.ng + 2])
+        dist = np.abs(X[floor_pts.frames, floor_pts.joints] @ n_fit - d_fit)
+        floor_info = {"used": True, "points": int(len(floor_pts.frames)), "start": floor_how,
+                      "normal_cam": [round(float(v), 5) for v in n_fit], "offset_m": round(d_fit, 4),
+                      "tilt_deg": round(float(np.degrees(np.arccos(np.clip(n_fit @ floor_pts.normal0, -1, 1)))), 2),
+                      "distance_m_p50": round(float(np.median(dist)), 4),
+                      "distance_m_p90": round(float(np.percentile(dist, 90)), 4)}
     reproj = np.linalg.norm(cam.project(X) - uv, axis=-1)
     ln = np.linalg.norm(X[:, BONE_C] - X[:, BONE_P], axis=-1)
     return RefineResult(
         joints_cam=X, skeleton=Skeleton(lengths), focal_px=f, camera=cam, success=bool(sol.success),
         reason=sol.reason, iterations=int(sol.iterations), cost=float(sol.cost),
         reprojection_px=float(np.nanmean(reproj[seen])) if seen.any() else float("nan"),
-        bone_cv=float(np.mean(ln.std(axis=0) / ln.mean(axis=0))))
+        bone_cv=float(np.mean(ln.std(axis=0) / ln.mean(axis=0))), floor=floor_info)
