@@ -132,6 +132,29 @@ def test_reconstruct_says_what_it_cleaned_off_the_tracks(tmp_path, capsys):
     assert cleaning_line(m) == "tracks cleaned: 1 glitch lifted as missing points (head 1)"
 
 
+def test_reconstruct_says_which_floor_it_held_the_feet_to(tmp_path, capsys):
+    from humanimation.commands.reconstruct import floor_line
+    from humanimation.io import load_motion, save_camera, save_tracks
+    from humanimation.mocap.synthetic import load_mapped_clip, shared_data_dir, synthesize
+    clip = load_mapped_clip(shared_data_dir() / "mocap" / "cmu_02_01_walk.bvh")
+    case = synthesize(clip.joints_world[:240], clip.fps, yaw_deg=60.0, noise_px=2.0, rng=1)
+    save_tracks(tmp_path / "t.json", case.tracks)
+    save_camera(tmp_path / "c.json", case.camera)
+    assert main(["reconstruct", str(tmp_path / "t.json"), "--camera", str(tmp_path / "c.json"), "--height-m", "1.7",
+                 "-o", str(tmp_path / "m.json"), "--quiet"]) == 0
+    line = [x for x in capsys.readouterr().err.splitlines() if x.startswith("floor: ")]
+    m = load_motion(tmp_path / "m.json")
+    assert len(line) == 1 and line[0] == floor_line(m)
+    # the camera's true height above the plane through the planted ankles
+    n_true = case.world2cam_R @ np.array([0.0, 1.0, 0.0])
+    planted = np.array(m.diagnostics["planted"], bool)
+    above_m = -np.median(case.joints_cam[planted] @ n_true)
+    assert -m.diagnostics["floor"]["offset_m"] == pytest.approx(above_m, abs=0.1)
+    assert f"the camera {-m.diagnostics['floor']['offset_m']:.2f} m above it" in line[0]
+    m.diagnostics["floor"] = {"used": False, "reason": "the planted feet stay in one place (spread 0.05 m)"}
+    assert floor_line(m) is None
+
+
 def test_demo_writes_its_files(tmp_path, capsys):
     code = main(["demo", "-o", str(tmp_path / "d"), "--clip", "cmu-walk", "--method", "global", "--no-movie"])
     out = capsys.readouterr().out

@@ -64,8 +64,19 @@ def run(args) -> int:
 
 def note_lines(motion) -> list[str]:
     """What a command says after a reconstruction besides its summary: the focal length's
-    origin (:func:`focal_line`) and what was cleaned off the tracks (:func:`cleaning_line`)."""
-    return [line for line in (focal_line(motion), cleaning_line(motion)) if line]
+    origin (:func:`focal_line`), what was cleaned off the tracks (:func:`cleaning_line`) and
+    the floor the fit found (:func:`floor_line`)."""
+    return [line for line in (focal_line(motion), cleaning_line(motion), floor_line(motion)) if line]
+
+
+def floor_line(motion) -> str | None:
+    """The floor plane the planted ankles were held to (``diagnostics.floor``, docs/formats.md);
+    None when the fit used none."""
+    fl = motion.diagnostics.get("floor") or {}
+    if not fl.get("used"):
+        return None
+    return (f"floor: {fl['points']} planted ankle points held near one plane, the camera "
+            f"{-fl['offset_m']:.2f} m above it (median distance {100 * fl['distance_m_p50']:.1f} cm)")
 
 
 def cleaning_line(motion) -> str | None:
