@@ -36,6 +36,11 @@ def _floor_mask(N):
 
 
 def test_floor_points_plane_line_and_in_place():
+    cam = Camera.from_focal(1000.0, (1920, 1080))
+
+    def floor_points(mask, X):
+        return SQ._floor_points(mask, X, cam.project(X))
+
     rng = np.random.default_rng(0)
     tilt = np.radians(8.0)
     n_true = np.array([0.0, -np.cos(tilt), -np.sin(tilt)])        # up in a camera that looks down 8 deg
@@ -45,7 +50,7 @@ def test_floor_points_plane_line_and_in_place():
     # spread over a 2 x 2 m patch: the plane itself
     a, b = rng.uniform(-1, 1, (2, 200))
     feet = origin + a[:, None] * u1 + b[:, None] * u2
-    fp, how = SQ._floor_points(_floor_mask(200), _body_on(feet, n_true))
+    fp, how = floor_points(_floor_mask(200), _body_on(feet, n_true))
     assert how == "plane"
     assert np.degrees(np.arccos(fp.normal0 @ n_true)) < 0.01
     assert fp.offset0 == pytest.approx(origin @ n_true, abs=1e-9)
@@ -54,14 +59,19 @@ def test_floor_points_plane_line_and_in_place():
     feet = origin + np.linspace(-1.5, 1.5, 200)[:, None] * u2 + rng.normal(0, 0.05, (200, 1)) * u1
     lean = np.radians(5.0)
     up_body = np.cos(lean) * n_true + np.sin(lean) * u2
-    fp, how = SQ._floor_points(_floor_mask(200), _body_on(feet, up_body))
+    fp, how = floor_points(_floor_mask(200), _body_on(feet, up_body))
     assert how == "line"
     assert np.degrees(np.arccos(fp.normal0 @ n_true)) < 1.0        # the lean along the line is removed
-    # in one place: no floor term, and the reason says so
-    feet = origin + rng.normal(0, 0.05, (200, 3))
-    fp, how = SQ._floor_points(_floor_mask(200), _body_on(feet, n_true))
+    # in one place: no floor term, and the reason says so -- also when the start puts the
+    # still feet at depths 0.3 m apart (the spread is read in the image)
+    feet = origin + rng.normal(0, 0.03, (200, 3))
+    fp, how = floor_points(_floor_mask(200), _body_on(feet, n_true))
     assert fp is None and "one place" in how
-    fp, how = SQ._floor_points(np.zeros((200, NUM_JOINTS), bool), _body_on(feet, n_true))
+    X = _body_on(feet, n_true)
+    X[:, [RA, LA]] *= (1 + rng.normal(0, 0.3 / 4.5, (200, 1)))[:, :, None]  # along their rays
+    fp, how = floor_points(_floor_mask(200), X)
+    assert fp is None and "one place" in how
+    fp, how = floor_points(np.zeros((200, NUM_JOINTS), bool), _body_on(feet, n_true))
     assert fp is None and "fewer than" in how
 
 

@@ -341,3 +341,19 @@ def test_left_right_swaps_are_exchanged_back(walk, monkeypatch):
                                  case.joints_cam)
     assert on < base + 3.0
     assert off > on + 20.0
+
+
+def test_the_choices_cutoff_follows_the_noise_density():
+    c = pipeline.choice_cutoff_hz
+    assert c(2.0, 72.0, 120.0) == pytest.approx(6.0)                        # the reference
+    assert c(2.0, 72.0, 30.0) == pytest.approx(6.0 * 4 ** (-1 / 3))         # 4 x the density: 3.78 Hz
+    assert c(5.0, 72.0, 120.0) == pytest.approx(6.0 * 6.25 ** (-1 / 3))     # 3.25 Hz
+    assert c(4.0, 144.0, 120.0) == pytest.approx(6.0)                       # a body twice as big: the same
+    assert c(1.0, 72.0, 120.0) == 6.0                                       # never above 6 Hz
+    assert c(20.0, 72.0, 30.0) == pipeline.CHOICE_CUTOFF_MIN_HZ             # nor below 2
+    assert c(2.0, float("nan"), 30.0) == 6.0 and c(0.0, 72.0, 30.0) == 6.0
+    uv = np.zeros((3, 16, 2))
+    uv[:, JOINT_INDEX["neck"]] = [100.0, 100.0]
+    uv[:, JOINT_INDEX["right_hip"]] = [90.0, 172.0]
+    uv[:, JOINT_INDEX["left_hip"]] = [110.0, 172.0]
+    assert pipeline.torso_px(uv) == pytest.approx(72.0)

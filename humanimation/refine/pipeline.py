@@ -12,14 +12,43 @@ from ..skeleton import JOINT_INDEX, JOINT_NAMES, LIMB_BONES, Skeleton, bone_key
 from .butterworth import butterworth_lowpass
 from .proportions import key_triangle_depth_m, lengths_from_projections
 from .sequence import HEIGHT_CHAIN, KNOWN_LENGTH_SIGMA, LENGTH_PRIOR_SIGMA, chain_length_m, refine_sequence
-from .tracks2d import estimate_noise_px, find_glitches, find_swaps, interpolate_gaps
+from .tracks2d import estimate_noise_px, find_glitches, find_swaps, interpolate_gaps, torso_px
 
 #: Floor on the reprojection sigma, pixels (tracks are never better than this).
 MIN_SIGMA_PX = 0.5
-#: Tracks noisier than this (estimated, pixels) are low-passed at
-#: CHOICE_CUTOFF_HZ (Butterworth, zero lag) before the near/far choices.
+#: Tracks noisier than this (estimated, pixels) are low-passed (Butterworth, zero lag)
+#: before the near/far choices, at :func:`choice_cutoff_hz`.
 SMOOTH_ABOVE_PX = 0.5
+#: The choices' cut-off for the reference noise density (below), and the highest, Hz.
 CHOICE_CUTOFF_HZ = 6.0
+#: ... the lowest, Hz.
+CHOICE_CUTOFF_MIN_HZ = 2.0
+#: The reference noise: white noise of this many torso lengths (image distance neck ->
+#: mid-hip, median over the frames) per point at CUTOFF_REF_FPS: 2 px on the benchmark's
+#: 72 px torsos at 120 frames a second, where 6 Hz was measured best.
+CUTOFF_REF_NOISE = 2.0 / 72.0
+CUTOFF_REF_FPS = 120.0
+#: The cut-off falls as the noise's density (variance per hertz: (noise / torso)^2 / fps)
+#: to the power -CUTOFF_EXPONENT: the frequency where the motion's spectrum meets the
+#: noise's comes down as the noise goes up.
+CUTOFF_EXPONENT = 1.0 / 3.0
+
+
+def choice_cutoff_hz(noise_px: float, torso_length_px: float, fps: float) -> float:
+    """The low-pass cut-off of the tracks the choices see, Hz: CHOICE_CUTOFF_HZ at the
+    reference noise density (CUTOFF_REF_NOISE torsos at CUTOFF_REF_FPS), lower for noisier
+    tracks, fewer frames a second or a smaller body in the image, by the density to the
+    power -CUTOFF_EXPONENT, within [CHOICE_CUTOFF_MIN_HZ, CHOICE_CUTOFF_HZ].  Measured
+    (docs/methods.md, session 11), height only, mean root-relative mm of the 8 cases, fixed
+    6 Hz / this: 120 fps 2 px 47.9 / 47.6, 5 px 72.3 / 66.5; 60 fps 2 px 58.5 / 61.3 (noise
+    seed 1 53.9 / 54.8), 5 px 86.2 / 82.4; 30 fps 2 px 73.5 / 67.2 (seed 1 70.0 / 62.0), 5 px
+    116.0 / 94.7; 30 fps 2 px exact lengths 64.7 / 60.5."""
+    if not (np.isfinite(noise_px) and np.isfinite(torso_length_px) and torso_length_px > 0 and noise_px > 0):
+        return CHOICE_CUTOFF_HZ
+    density = (noise_px / torso_length_px) ** 2 / fps
+    ref = CUTOFF_REF_NOISE ** 2 / CUTOFF_REF_FPS
+    return float(np.clip(CHOICE_CUTOFF_HZ * (density / ref) ** -CUTOFF_EXPONENT,
+                         CHOICE_CUTOFF_MIN_HZ, CHOICE_CUTOFF_HZ))
 
 
 #: The fit's reprojection sigma, as a multiple of the tracks' estimated white
@@ -249,8 +278,9 @@ def lift_sequence(uv: np.ndarray, camera: Camera, skeleton_prior: Skeleton, *, f
     # (the choices then assume clean tracks: widening their acceleration scale by
     # the noise was measured to make them worse, 75 -> 62 mm on exact 2D)
     uv_choose = uv_filled
-    if noise_px > SMOOTH_ABOVE_PX and fps > 2.2 * CHOICE_CUTOFF_HZ:
-        uv_choose, _ = butterworth_lowpass(uv_filled, fps, cutoff_hz=CHOICE_CUTOFF_HZ)
+    cutoff_hz = choice_cutoff_hz(noise_px, torso_px(uv_filled), fps)
+    if noise_px > SMOOTH_ABOVE_PX and fps > 2.2 * cutoff_hz:
+        uv_choose, _ = butterworth_lowpass(uv_filled, fps, cutoff_hz=cutoff_hz)
     proportions = None
     elevation, legs_elevation, limb_factor, chain_slack = float("nan"), float("nan"), 1.0, 1.0
     choose_with = skeleton_prior
@@ -327,6 +357,7 @@ def lift_sequence(uv: np.ndarray, camera: Camera, skeleton_prior: Skeleton, *, f
         "swaps": swaps.summary(),
         "reprojection_sigma_px": round(sigma_px, 3),
         "choices_on_lowpassed_tracks": bool(uv_choose is not uv_filled),
+        "choices_cutoff_hz": round(cutoff_hz, 3) if uv_choose is not uv_filled else None,
         "rounds": history,
         "global_choice": gdiag,
         "proportions_from_tracks": proportions,

@@ -47,6 +47,7 @@ import scipy.sparse as sp
 from ..camera import Camera
 from ..skeleton import BONE_KEYS, BONES, KEY_SIDES, NUM_JOINTS, Skeleton
 from .solver import solve_banded_lm
+from .tracks2d import torso_px
 
 BONE_SIGMA = 0.01
 KEY_SIGMA = 0.04
@@ -441,9 +442,9 @@ class _Problem:
 
 #: At least this many floor points (frame, joint) for a floor term.
 MIN_FLOOR_POINTS = 10
-#: ... spread at least this much (metres, standard deviation) along the floor's second
-#: direction: about a metre's span.
-FLOOR_MIN_SPREAD_M = 0.25
+#: ... travelling at least this far (standard deviation of one foot's planted image
+#: positions, in torso lengths; a torso is about a third of a metre): about 0.2 m, a step.
+FLOOR_MIN_SPREAD_TORSO = 0.5
 
 
 @dataclass
@@ -459,30 +460,42 @@ class FloorPoints:
     along: np.ndarray | None = None        # (3,) unit: the line the points lie along, if they do
 
 
-def _floor_points(floor, X0) -> tuple[FloorPoints | None, str]:
-    """The floor term's points and start from a (N, 16) bool mask and the start X0 (N, 16, 3)
-    metres, and what was done.  The points as X0 has them spread over a plane (standard
-    deviation at least FLOOR_MIN_SPREAD_M along two directions): the normal starts as their
-    least-squares plane's; along a line only (a straight walk): as the body's median up
-    (mid-ankle -> neck) with its component along the line removed; in one place: no floor
-    term (feet that stay put do not tell the floor's tilt, and the body's up for it was
-    measured to hurt: docs/methods.md, session 11)."""
+def _floor_points(floor, X0, uv) -> tuple[FloorPoints | None, str]:
+    """The floor term's points and start from a (N, 16) bool mask, the start X0 (N, 16, 3)
+    metres and the tracks uv (N, 16, 2) pixels, and what was done.
+
+    How far the planted feet travel is read in the image, foot by foot (the standard
+    deviation of each ankle's planted image positions along its first and second principal
+    directions, the larger of the two ankles, in torso lengths, :func:`.tracks2d.torso_px`):
+    the start's depths are what is uncertain, and feet that stand still but are placed at
+    varying depths would look as if they walked.  Spread over the floor (both directions at
+    least FLOOR_MIN_SPREAD_TORSO): the normal starts as the least-squares plane's of the
+    points as X0 has them; along a line only (a straight walk): as the body's median up
+    (mid-ankle -> neck) with its component along the points' line removed; in one place: no
+    floor term (feet that stay put do not tell the floor's tilt, and the body's up for it
+    was measured to hurt: docs/methods.md, session 11)."""
     if floor is None:
         return None, "off"
     ft, fj = np.nonzero(np.asarray(floor, dtype=bool))
     P = X0[ft, fj]
-    ok = np.isfinite(P).all(axis=-1)
+    ok = np.isfinite(P).all(axis=-1) & np.isfinite(uv[ft, fj]).all(axis=-1)
     ft, fj, P = ft[ok], fj[ok], P[ok]
     if len(ft) < MIN_FLOOR_POINTS:
         return None, f"{len(ft)} planted ankle points (fewer than {MIN_FLOOR_POINTS})"
-    c = P.mean(axis=0)
-    _, sv, vt = np.linalg.svd(P - c, full_matrices=False)
-    spread = sv / np.sqrt(len(P))
-    if spread[0] < FLOOR_MIN_SPREAD_M:
-        return None, f"the planted feet stay in one place (spread {spread[0]:.2f} m)"
+    torso = torso_px(uv)
+    spread = np.zeros(2)
+    for j in np.unique(fj):
+        q = uv[ft[fj == j], j]
+        if len(q) >= 3:
+            spread = np.maximum(spread, np.linalg.svd(q - q.mean(axis=0), compute_uv=False)[:2] / np.sqrt(len(q)))
+    spread = spread / torso if np.isfinite(torso) and torso > 0 else np.zeros(2)
+    if spread[0] < FLOOR_MIN_SPREAD_TORSO:
+        return None, f"the planted feet stay in one place (spread {spread[0]:.2f} torso lengths)"
     from ..skeleton import JOINT_INDEX as J
+    c = P.mean(axis=0)
+    _, _, vt = np.linalg.svd(P - c, full_matrices=False)
     up = np.nanmedian(X0[:, J["neck"]] - 0.5 * (X0[:, J["right_ankle"]] + X0[:, J["left_ankle"]]), axis=0)
-    if spread[1] >= FLOOR_MIN_SPREAD_M:
+    if spread[1] >= FLOOR_MIN_SPREAD_TORSO:
         n0, how = vt[2], "plane"
     else:
         n0, how = up - (up @ vt[0]) * vt[0], "line"
@@ -529,7 +542,7 @@ def refine_sequence(joints_init: np.ndarray, uv: np.ndarray, camera: Camera, ske
     w = np.where(seen, np.sqrt(np.clip(conf, 0, 1)) / sigma_px, 1.0 / MISSING_SIGMA_PX)
     init_uv = camera.project(X0)
     base_uv = _fill_missing(uv, init_uv)
-    floor_pts, floor_how = _floor_points(floor, X0)
+    floor_pts, floor_how = _floor_points(floor, X0, uv)
     prob = _Problem(base_uv, w, camera, skeleton_prior, fps, sigma_px, estimate_focal, accel_m_s2,
                     length_prior_sigma, from_height, floor_pts)
     # start: ray length of the start joints; offsets that make the start point's pixel

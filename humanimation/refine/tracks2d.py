@@ -56,7 +56,7 @@ import numpy as np
 from scipy.ndimage import median_filter
 
 from ..lift.viterbi import viterbi2
-from ..skeleton import JOINT_NAMES, KEY_JOINTS, MIRROR_PAIRS, MIRROR_PARTS, PARENTS
+from ..skeleton import JOINT_INDEX, JOINT_NAMES, KEY_JOINTS, MIRROR_PAIRS, MIRROR_PARTS, PARENTS
 
 #: Longest glitch found, seconds (the running median's half-window): about one
 #: frame at 30 fps, two at 60, four at 120.
@@ -140,6 +140,16 @@ def key_triangle_size_px(uv: np.ndarray) -> float:
     longest = sides.max(axis=1)
     longest = longest[np.isfinite(longest)]
     return float(np.median(longest)) if longest.size else float("nan")
+
+
+def torso_px(uv: np.ndarray) -> float:
+    """The torso's image length, pixels: the median over frames of the distance neck ->
+    mid-hip in ``uv`` (N, 16, 2) pixels, NaN for missing; NaN when no frame has it.  Unlike
+    :func:`key_triangle_size_px` it hardly changes as the body turns about its long axis."""
+    J = JOINT_INDEX
+    d = np.linalg.norm(uv[:, J["neck"]] - 0.5 * (uv[:, J["right_hip"]] + uv[:, J["left_hip"]]), axis=-1)
+    d = d[np.isfinite(d)]
+    return float(np.median(d)) if d.size else float("nan")
 
 
 def glitch_window(fps: float) -> int:
