@@ -50,6 +50,8 @@ def _method_parameters(method: str) -> dict:
                     "known_length_sigma": s.KNOWN_LENGTH_SIGMA, "symmetry_sigma": s.SYMMETRY_SIGMA,
                     "focal_prior_sigma": s.FOCAL_PRIOR_SIGMA, "accel_m_s2": s.ACCEL_M_S2,
                     "robust_scale": s.ROBUST_SCALE, "choice_cutoff_hz": p.CHOICE_CUTOFF_HZ,
+                    "choice_cutoff_min_hz": p.CHOICE_CUTOFF_MIN_HZ, "cutoff_ref_noise_torsos": p.CUTOFF_REF_NOISE,
+                    "cutoff_ref_fps": p.CUTOFF_REF_FPS, "cutoff_exponent": p.CUTOFF_EXPONENT,
                     "smooth_above_px": p.SMOOTH_ABOVE_PX, "max_iterations": s.MAX_ITER,
                     "height_chain_sigma": s.HEIGHT_CHAIN_SIGMA,
                     "proportion_percentile": q.PERCENTILE, "proportion_floor": q.FLOOR,
