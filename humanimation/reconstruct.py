@@ -42,6 +42,7 @@ def _method_parameters(method: str) -> dict:
            "head_free_deg": lim.HEAD_FREE_DEG, "pose_prior_weight": pp.WEIGHT,
            "pose_prior_bandwidth": pp.BANDWIDTH, "pose_prior_tables": pp.PRIOR_PATH.name}
     if method == "sequence":
+        from .refine import floor as fl
         from .refine import pipeline as p
         from .refine import proportions as q
         from .refine import sequence as s
@@ -59,7 +60,7 @@ def _method_parameters(method: str) -> dict:
                     "upright_bones": list(q.UPRIGHT_BONES), "chain_slack": p.CHAIN_SLACK,
                     "focal_chain_tol": p.FOCAL_CHAIN_TOL, "floor": p.FLOOR, "floor_sigma_m": s.FLOOR_SIGMA_M,
                     "floor_tilt_sigma": s.FLOOR_TILT_SIGMA, "floor_roll_sigma": s.FLOOR_ROLL_SIGMA,
-                    "floor_min_spread_torso": s.FLOOR_MIN_SPREAD_TORSO, "planted_min_s": p.PLANTED_MIN_S})
+                    "floor_min_spread_torso": fl.FLOOR_MIN_SPREAD_TORSO, "planted_min_s": fl.PLANTED_MIN_S})
     return out
 
 

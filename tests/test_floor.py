@@ -6,8 +6,9 @@ import pytest
 from humanimation.camera import Camera
 from humanimation.mocap.synthetic import load_clip, shared_data_dir, synthesize
 from humanimation.reconstruct import reconstruct
+from humanimation.refine import floor as FL
 from humanimation.refine import sequence as SQ
-from humanimation.refine.pipeline import planted_mask
+from humanimation.refine.floor import planted_mask
 from humanimation.skeleton import JOINT_INDEX, NUM_JOINTS
 
 RA, LA, NECK = JOINT_INDEX["right_ankle"], JOINT_INDEX["left_ankle"], JOINT_INDEX["neck"]
@@ -39,7 +40,7 @@ def test_floor_points_plane_line_and_in_place():
     cam = Camera.from_focal(1000.0, (1920, 1080))
 
     def floor_points(mask, X):
-        return SQ._floor_points(mask, X, cam.project(X))
+        return FL.floor_points(mask, X, cam.project(X))
 
     rng = np.random.default_rng(0)
     tilt = np.radians(8.0)
@@ -101,7 +102,7 @@ def test_floor_rows_match_finite_differences(walk, estimate_focal):
     case = synthesize(X[:12], fps, yaw_deg=60, noise_px=1.0, rng=0)
     X0 = case.joints_cam * 1.01
     n0 = case.world2cam_R @ UP_WORLD
-    fp = SQ.FloorPoints(np.arange(12), np.full(12, RA), n0, float(np.median(X0[:, RA] @ n0)))
+    fp = FL.FloorPoints(np.arange(12), np.full(12, RA), n0, float(np.median(X0[:, RA] @ n0)))
     w = np.full((12, NUM_JOINTS), 0.5)
     prob = SQ._Problem(case.tracks.uv, w, case.camera, case.skeleton, fps, 2.0, estimate_focal, 50.0, 0.1,
                        False, fp)

@@ -6,10 +6,11 @@ import numpy as np
 
 from ..camera import Camera
 from ..checks import require_key_triangle_seen
-from ..lift.global_choice import PLANTED_M_S, key_triangle_path, lift_global
+from ..lift.global_choice import key_triangle_path, lift_global
 from ..lift.limits import trunk_frame
 from ..skeleton import JOINT_INDEX, JOINT_NAMES, LIMB_BONES, Skeleton, bone_key
 from .butterworth import butterworth_lowpass
+from .floor import planted_mask
 from .proportions import key_triangle_depth_m, lengths_from_projections
 from .sequence import HEIGHT_CHAIN, KNOWN_LENGTH_SIGMA, LENGTH_PRIOR_SIGMA, chain_length_m, refine_sequence
 from .tracks2d import estimate_noise_px, find_glitches, find_swaps, interpolate_gaps, torso_px
@@ -140,42 +141,6 @@ FOCAL_CHAIN_TOL = 0.08
 
 #: Hold planted ankles near one floor plane in the fit (:data:`~.sequence.FLOOR_SIGMA_M`).
 FLOOR = True
-#: A planted ankle stands still at least this long (seconds): at the top of a jump an
-#: ankle's image also stops, for a few hundredths of a second.
-PLANTED_MIN_S = 0.1
-
-
-def _long_runs(mask: np.ndarray, min_len: int) -> np.ndarray:
-    """(N,) bool: the True runs of ``mask`` (N,) at least ``min_len`` long."""
-    out = np.zeros_like(mask)
-    edges = np.flatnonzero(np.diff(np.concatenate([[0], mask.astype(np.int8), [0]])))
-    for a, b in zip(edges[::2], edges[1::2]):
-        if b - a >= min_len:
-            out[a:b] = True
-    return out
-
-
-def planted_mask(uv: np.ndarray, X: np.ndarray, camera: Camera, fps: float) -> np.ndarray:
-    """(N, 16) bool: the ankles whose image stands still (it moves less than
-    :data:`~humanimation.lift.global_choice.PLANTED_M_S` at the hips' median depth in X,
-    (N, 16, 3) metres) from the frame before or to the frame after, for at least
-    :data:`PLANTED_MIN_S` -- a foot on the floor.
-    uv (N, 16, 2) pixels, NaN where unseen (never planted)."""
-    N = len(uv)
-    out = np.zeros(uv.shape[:2], dtype=bool)
-    if N < 2:
-        return out
-    depth_m = float(np.nanmedian(X[:, [JOINT_INDEX["right_hip"], JOINT_INDEX["left_hip"]], 2]))
-    for name in ("right_ankle", "left_ankle"):
-        j = JOINT_INDEX[name]
-        speed = np.linalg.norm(np.diff(uv[:, j], axis=0), axis=-1) * depth_m / camera.focal_px * fps
-        still = np.nan_to_num(speed, nan=np.inf) < PLANTED_M_S
-        out[1:, j] |= still
-        out[:-1, j] |= still
-        out[:, j] = _long_runs(out[:, j], max(2, int(round(PLANTED_MIN_S * fps))))
-    return out
-
-
 def _median_elevation_deg(up: np.ndarray) -> float:
     """Elevation, degrees, of the median of directions ``up`` (N, 3), camera frame (any
     length; NaN or zero rows skipped): positive when they lean their top toward the

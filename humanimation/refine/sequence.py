@@ -8,6 +8,8 @@ Unknowns
   the camera centre is excluded by construction) and ``e`` (pixels) the
   offset of the fitted point from the tracked pixel;
 * one log length per bone (the 15 tree bones and the shoulder width);
+* when planted ankles are given and travel (:mod:`.floor`), the floor plane: its
+  normal's two tilts from its start and its offset (camera frame, metres);
 * optionally the log focal length (square pixels, fixed principal point).
 
 Residuals (each divided by its scale, so all are dimensionless)
@@ -30,7 +32,9 @@ Residuals (each divided by its scale, so all are dimensionless)
   set the scale; a soft left/right symmetry of the paired bones
   (``SYMMETRY_SIGMA``: real people and mocap rigs differ left to right by
   a few per cent, so it is not imposed exactly); and on the log focal
-  length when it is free.
+  length when it is free;
+* the planted ankles' distances to the floor plane over ``FLOOR_SIGMA_M``
+  (soft-L1), and a prior on the plane's tilts from its start.
 
 Solved by Levenberg-Marquardt on the exact sparse Jacobian with a banded
 Cholesky per iteration (:mod:`.solver`), soft-L1 loss on the reprojection
@@ -47,7 +51,7 @@ import scipy.sparse as sp
 from ..camera import Camera
 from ..skeleton import BONE_KEYS, BONES, KEY_SIDES, NUM_JOINTS, Skeleton
 from .solver import solve_banded_lm
-from .tracks2d import torso_px
+from .floor import FloorPoints, floor_points
 
 BONE_SIGMA = 0.01
 KEY_SIGMA = 0.04
@@ -169,10 +173,9 @@ class RefineResult:
     floor: dict
 
 
-
 class _Problem:
     def __init__(self, uv_obs, weight, camera, skeleton_prior, fps, sigma_px, estimate_focal, accel_m_s2,
-                 length_sigma=0.08, from_height=False, floor=None):
+                 length_sigma=0.08, from_height=False, floor: FloorPoints | None = None):
         # per bone: the trunk's lengths are looser guesses than the limbs' when from a height
         trunk = np.array([k in TRUNK_BONES for k in BONE_KEYS])
         self.length_sigma = np.where(trunk & (length_sigma >= LENGTH_PRIOR_SIGMA),
@@ -228,7 +231,7 @@ class _Problem:
         P = (np.eye(3) - np.outer(n, n)) / nm
         return n, np.stack([P @ u1, P @ u2], axis=1)
 
-    # parameter vector: [z (N,16), e (N,16,2), g (G), logf?]
+    # parameter vector: [z (N,16), e (N,16,2), g (G), floor (3: two tilts, offset)?, logf?]
     def split(self, x):
         z = x[:self.nz].reshape(self.N, NUM_JOINTS)
         e = x[self.nz:self.nz + self.ne].reshape(self.N, NUM_JOINTS, 2)
@@ -440,71 +443,6 @@ class _Problem:
         return r, self._csc(np.concatenate(vals))
 
 
-#: At least this many floor points (frame, joint) for a floor term.
-MIN_FLOOR_POINTS = 10
-#: ... travelling at least this far (standard deviation of one foot's planted image
-#: positions, in torso lengths; a torso is about a third of a metre): about 0.2 m, a step.
-FLOOR_MIN_SPREAD_TORSO = 0.5
-
-
-@dataclass
-class FloorPoints:
-    """The points held near the floor: frames, joints (K,) int; the plane's start: normal0
-    (3,) unit, camera frame, pointing from the floor into the body; offset0 metres
-    (the plane is n . X = offset)."""
-
-    frames: np.ndarray
-    joints: np.ndarray
-    normal0: np.ndarray
-    offset0: float
-    along: np.ndarray | None = None        # (3,) unit: the line the points lie along, if they do
-
-
-def _floor_points(floor, X0, uv) -> tuple[FloorPoints | None, str]:
-    """The floor term's points and start from a (N, 16) bool mask, the start X0 (N, 16, 3)
-    metres and the tracks uv (N, 16, 2) pixels, and what was done.
-
-    How far the planted feet travel is read in the image, foot by foot (the standard
-    deviation of each ankle's planted image positions along its first and second principal
-    directions, the larger of the two ankles, in torso lengths, :func:`.tracks2d.torso_px`):
-    the start's depths are what is uncertain, and feet that stand still but are placed at
-    varying depths would look as if they walked.  Spread over the floor (both directions at
-    least FLOOR_MIN_SPREAD_TORSO): the normal starts as the least-squares plane's of the
-    points as X0 has them; along a line only (a straight walk): as the body's median up
-    (mid-ankle -> neck) with its component along the points' line removed; in one place: no
-    floor term (feet that stay put do not tell the floor's tilt, and the body's up for it
-    was measured to hurt: docs/methods.md, session 11)."""
-    if floor is None:
-        return None, "off"
-    ft, fj = np.nonzero(np.asarray(floor, dtype=bool))
-    P = X0[ft, fj]
-    ok = np.isfinite(P).all(axis=-1) & np.isfinite(uv[ft, fj]).all(axis=-1)
-    ft, fj, P = ft[ok], fj[ok], P[ok]
-    if len(ft) < MIN_FLOOR_POINTS:
-        return None, f"{len(ft)} planted ankle points (fewer than {MIN_FLOOR_POINTS})"
-    torso = torso_px(uv)
-    spread = np.zeros(2)
-    for j in np.unique(fj):
-        q = uv[ft[fj == j], j]
-        if len(q) >= 3:
-            spread = np.maximum(spread, np.linalg.svd(q - q.mean(axis=0), compute_uv=False)[:2] / np.sqrt(len(q)))
-    spread = spread / torso if np.isfinite(torso) and torso > 0 else np.zeros(2)
-    if spread[0] < FLOOR_MIN_SPREAD_TORSO:
-        return None, f"the planted feet stay in one place (spread {spread[0]:.2f} torso lengths)"
-    from ..skeleton import JOINT_INDEX as J
-    c = P.mean(axis=0)
-    _, _, vt = np.linalg.svd(P - c, full_matrices=False)
-    up = np.nanmedian(X0[:, J["neck"]] - 0.5 * (X0[:, J["right_ankle"]] + X0[:, J["left_ankle"]]), axis=0)
-    if spread[1] >= FLOOR_MIN_SPREAD_TORSO:
-        n0, how = vt[2], "plane"
-    else:
-        n0, how = up - (up @ vt[0]) * vt[0], "line"
-    n0 = n0 / np.linalg.norm(n0)
-    if n0 @ up < 0:
-        n0 = -n0
-    return FloorPoints(ft, fj, n0, float(np.median(P @ n0)), vt[0] if how == "line" else None), how
-
-
 def _fill_missing(uv: np.ndarray, init_uv: np.ndarray) -> np.ndarray:
     out = uv.copy()
     bad = ~np.isfinite(out)
@@ -542,7 +480,7 @@ def refine_sequence(joints_init: np.ndarray, uv: np.ndarray, camera: Camera, ske
     w = np.where(seen, np.sqrt(np.clip(conf, 0, 1)) / sigma_px, 1.0 / MISSING_SIGMA_PX)
     init_uv = camera.project(X0)
     base_uv = _fill_missing(uv, init_uv)
-    floor_pts, floor_how = _floor_points(floor, X0, uv)
+    floor_pts, floor_how = floor_points(floor, X0, uv)
     prob = _Problem(base_uv, w, camera, skeleton_prior, fps, sigma_px, estimate_focal, accel_m_s2,
                     length_prior_sigma, from_height, floor_pts)
     # start: ray length of the start joints; offsets that make the start point's pixel
