@@ -274,6 +274,13 @@ def _group_candidates(group, rays, X, L):
     return cand, unary, combos
 
 
+def still_steps(uv_joint: np.ndarray, depth_m: float, focal_px: float, fps: float) -> np.ndarray:
+    """(N - 1,) bool: the steps t -> t + 1 over which a point's image uv_joint (N, 2) pixels
+    moves less than PLANTED_M_S at depth_m metres (False where it is unseen)."""
+    speed_m_s = np.linalg.norm(np.diff(uv_joint, axis=0), axis=-1) * depth_m / focal_px * fps
+    return np.nan_to_num(speed_m_s, nan=np.inf) < PLANTED_M_S
+
+
 def _planted_ankles(level, per_group, uv, X, camera, fps, K):
     """The velocity term of the legs' dynamic programming (``ANKLE_SPEED_M_S``).
 
@@ -290,13 +297,10 @@ def _planted_ankles(level, per_group, uv, X, camera, fps, K):
     for b, (g, (cand, _, _)) in enumerate(zip(level, per_group)):
         knee, ankle = g
         Xv[b, :, :cand.shape[1]] = cand[:, :, 1]
-        px_per_frame = np.linalg.norm(np.diff(uv[:, ankle], axis=0), axis=-1)
         hip_z = X[:, PARENTS[knee], 2]
         if not np.isfinite(hip_z).any():          # no hip placed anywhere: nothing to call planted
             continue
-        depth_m = np.nanmedian(hip_z)
-        speed_m_s = px_per_frame * depth_m / camera.focal_px * fps
-        planted = np.nan_to_num(speed_m_s, nan=np.inf) < PLANTED_M_S
+        planted = still_steps(uv[:, ankle], float(np.nanmedian(hip_z)), camera.focal_px, fps)
         w_vel[b] = np.where(planted, 1.0 / (ANKLE_SPEED_M_S * dt) ** 2, 0.0)
     return Xv, w_vel
 

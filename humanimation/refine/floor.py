@@ -14,7 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..camera import Camera
-from ..lift.global_choice import PLANTED_M_S
+from ..lift.global_choice import still_steps
 from ..skeleton import JOINT_INDEX as J
 from .tracks2d import torso_px
 
@@ -46,8 +46,7 @@ def planted_mask(uv: np.ndarray, X: np.ndarray, camera: Camera, fps: float) -> n
     depth_m = float(np.nanmedian(X[:, [J["right_hip"], J["left_hip"]], 2]))
     for name in ("right_ankle", "left_ankle"):
         j = J[name]
-        speed = np.linalg.norm(np.diff(uv[:, j], axis=0), axis=-1) * depth_m / camera.focal_px * fps
-        still = np.nan_to_num(speed, nan=np.inf) < PLANTED_M_S
+        still = still_steps(uv[:, j], depth_m, camera.focal_px, fps)
         out[1:, j] |= still
         out[:-1, j] |= still
         out[:, j] = _long_runs(out[:, j], max(2, int(round(PLANTED_MIN_S * fps))))
