@@ -11,7 +11,7 @@ difference exceeds 2 cm; ``side10``: 10 cm), and frames per second.
     python benchmarks/reconstruct.py [--methods seed,global,sequence] [--yaw 0,60] [--noise 0,2]
                                      [--max-frames N] [--height-only [--height-from rest|motion]]
                                      [--no-camera] [--missing 0.2] [--glitches 0.01] [--swaps 0.005] [--seed K] [--pitch 20]
-                                     [--clips bvh|asfamc|all]
+                                     [--clips bvh|asfamc|all] [--every K]
 
 ``--height-only`` gives the subject's standing height from the rig's rest
 pose (docs/mocap.md, "Standing height") instead of the exact bone lengths.
@@ -21,6 +21,8 @@ pose (docs/mocap.md, "Standing height") instead of the exact bone lengths.
 lambada, zombie walk: the learned pose prior's training clips, but no other rule
 was measured on them -- a check that a change is not tuned to the four BVH clips
 the issues' targets are set on); ``--clips all`` on all seven.
+``--every K`` keeps every K-th of those frames (the mocap is 120 frames a second: ``--every 4``
+is a 30 fps video of the same seconds; with ``--max-frames 400``, 100 frames).
 
 Not a test: numbers are for the issue notes.
 """
@@ -80,9 +82,13 @@ def main(argv=None):
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--pitch", type=float, default=0.0,
                     help="camera looks down at the subject by this many degrees (default 0: level)")
+    ap.add_argument("--every", type=int, default=1,
+                    help="keep every K-th frame (after --max-frames): the same seconds at 1/K of the frame rate")
     ap.add_argument("--clips", choices=("bvh", "asfamc", "all"), default="bvh",
                     help="the four shared BVH clips (default: the issues' targets), the three ASF/AMC ones, or all")
     args = ap.parse_args(argv)
+    if args.every < 1:
+        ap.error(f"--every must be a whole number of frames, at least 1 (got {args.every})")
     methods = args.methods.split(",")
     paths = []
     if args.clips in ("bvh", "all"):
@@ -98,6 +104,8 @@ def main(argv=None):
         joints_world, fps = mapped.joints_world, mapped.fps
         if frames:
             joints_world = joints_world[frames]
+        if args.every > 1:
+            joints_world, fps = joints_world[::args.every], fps / args.every
         for yaw in [float(y) for y in args.yaw.split(",")]:
             for noise in [float(n) for n in args.noise.split(",")]:
                 case = synthesize(joints_world, fps, yaw_deg=yaw, pitch_deg=args.pitch, noise_px=noise,
