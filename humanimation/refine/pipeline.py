@@ -41,7 +41,7 @@ def choice_cutoff_hz(noise_px: float, torso_length_px: float, fps: float) -> flo
     tracks, fewer frames a second or a smaller body in the image, by the density to the
     power -CUTOFF_EXPONENT, within [CHOICE_CUTOFF_MIN_HZ, CHOICE_CUTOFF_HZ].  Measured
     (docs/methods.md, session 11), height only, mean root-relative mm of the 8 cases, fixed
-    6 Hz / this: 120 fps 2 px 47.9 / 47.6, 5 px 72.3 / 66.5; 60 fps 2 px 58.5 / 61.3 (noise
+    6 Hz / this (both with the floor term before its in-place rule): 120 fps 2 px 47.9 / 47.6, 5 px 72.3 / 66.5; 60 fps 2 px 58.5 / 61.3 (noise
     seed 1 53.9 / 54.8), 5 px 86.2 / 82.4; 30 fps 2 px 73.5 / 67.2 (seed 1 70.0 / 62.0), 5 px
     116.0 / 94.7; 30 fps 2 px exact lengths 64.7 / 60.5."""
     if not (np.isfinite(noise_px) and np.isfinite(torso_length_px) and torso_length_px > 0 and noise_px > 0):
@@ -139,8 +139,11 @@ ELEVATION_READ_FRAMES = 300
 FOCAL_CHAIN_TOL = 0.08
 
 
-#: Hold planted ankles near one floor plane in the fit (:data:`~.sequence.FLOOR_SIGMA_M`).
+#: Hold planted ankles near one floor plane in the fit (:data:`~.sequence.FLOOR_SIGMA_M`,
+#: :mod:`.floor`).
 FLOOR = True
+
+
 def _median_elevation_deg(up: np.ndarray) -> float:
     """Elevation, degrees, of the median of directions ``up`` (N, 3), camera frame (any
     length; NaN or zero rows skipped): positive when they lean their top toward the
