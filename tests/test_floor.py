@@ -109,7 +109,7 @@ def test_floor_rows_match_finite_differences(walk, estimate_focal):
     rng = np.random.default_rng(1)
     x = rng.normal(0, 0.05, prob.n_params)
     x[:prob.nz] += np.log(np.linalg.norm(X0, axis=-1)).ravel()
-    x[prob.nz + prob.ne + prob.ng + 2] = fp.offset0
+    x[prob.i_floor + 2] = fp.offset0
     r, Jm = prob.residuals(x, with_jac=True)
     Ja = Jm.toarray()[prob.r_floor:]
     Jn = np.zeros_like(Ja)

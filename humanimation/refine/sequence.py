@@ -218,13 +218,14 @@ class _Problem:
             self.floor_basis = (n0, u1, np.cross(n0, u1))
             self.floor_tilt_sigma = np.array([FLOOR_TILT_SIGMA, FLOOR_TILT_SIGMA if floor.along is None
                                               else FLOOR_ROLL_SIGMA])
-        self.n_params = self.nz + self.ne + self.ng + self.nfl + (1 if estimate_focal else 0)
+        self.i_floor = self.nz + self.ne + self.ng      # the floor's unknowns: two tilts, the offset
+        self.n_params = self.i_floor + self.nfl + (1 if estimate_focal else 0)
         self._build_structure()
 
     def floor_normal(self, x):
         """The floor's unit normal (3,) and its derivatives (3, 2) by the two tilts."""
         n0, u1, u2 = self.floor_basis
-        a, b = x[self.nz + self.ne + self.ng:self.nz + self.ne + self.ng + 2]
+        a, b = x[self.i_floor:self.i_floor + 2]
         m = n0 + a * u1 + b * u2
         nm = np.linalg.norm(m)
         n = m / nm
@@ -314,7 +315,7 @@ class _Problem:
         if self.floor is not None:
             ft, fj = self.floor.frames, self.floor.joints
             K = len(ft)
-            fl = self.nz + self.ne + self.ng + np.arange(3)
+            fl = self.i_floor + np.arange(3)
             rk = r0 + np.arange(K)
             rows.append(rk); cols.append(zi[ft, fj])
             rows.append(np.repeat(rk, 2)); cols.append(ei[ft, fj].reshape(-1))
@@ -425,7 +426,7 @@ class _Problem:
         # 6. the floor
         if self.floor is not None:
             ft, fj = self.floor.frames, self.floor.joints
-            o = self.nz + self.ne + self.ng
+            o = self.i_floor
             n, dn = self.floor_normal(x)
             P = X[ft, fj]                                               # (K, 3)
             res.append((P @ n - x[o + 2]) / FLOOR_SIGMA_M)
@@ -519,7 +520,7 @@ def refine_sequence(joints_init: np.ndarray, uv: np.ndarray, camera: Camera, ske
         floor_info = {"used": False, "reason": floor_how}
     else:
         n_fit, _ = prob.floor_normal(sol.x)
-        d_fit = float(sol.x[prob.nz + prob.ne + prob.ng + 2])
+        d_fit = float(sol.x[prob.i_floor + 2])
         dist = np.abs(X[floor_pts.frames, floor_pts.joints] @ n_fit - d_fit)
         floor_info = {"used": True, "points": int(len(floor_pts.frames)), "start": floor_how,
                       "normal_cam": [round(float(v), 5) for v in n_fit], "offset_m": round(d_fit, 4),
