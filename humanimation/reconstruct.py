@@ -11,7 +11,7 @@ from .checks import require_key_triangle_seen
 from .errors import InputError
 from .io.motion import Motion
 from .io.tracks import Tracks
-from .skeleton import KEY_JOINTS, Skeleton
+from .skeleton import JOINT_NAMES, KEY_JOINTS, Skeleton
 
 #: Methods, best first; the first is the default.
 METHODS = ("sequence", "global", "seed")
@@ -54,7 +54,8 @@ def _method_parameters(method: str) -> dict:
                     "choice_cutoff_min_hz": p.CHOICE_CUTOFF_MIN_HZ, "cutoff_ref_noise_torsos": p.CUTOFF_REF_NOISE,
                     "cutoff_ref_fps": p.CUTOFF_REF_FPS, "cutoff_exponent": p.CUTOFF_EXPONENT,
                     "smooth_above_px": p.SMOOTH_ABOVE_PX, "max_iterations": s.MAX_ITER,
-                    "height_chain_sigma": s.HEIGHT_CHAIN_SIGMA,
+                    "height_chain_sigma": s.HEIGHT_CHAIN_SIGMA, "fit_pose_prior_weight": s.POSE_PRIOR_W,
+                    "fit_pose_prior_joints": [JOINT_NAMES[k] for k in s.PRIOR_JOINTS],
                     "proportion_percentile": q.PERCENTILE, "proportion_floor": q.FLOOR,
                     "choice_limb_factor": p.CHOICE_LIMB_FACTOR, "level_view_deg": p.LEVEL_VIEW_DEG,
                     "upright_bones": list(q.UPRIGHT_BONES), "chain_slack": p.CHAIN_SLACK,

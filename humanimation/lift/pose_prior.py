@@ -234,6 +234,15 @@ def _log_density(F: np.ndarray, table: np.ndarray) -> np.ndarray:
 #: Joints whose bone is the upper one of a pair: their cost is carried by the
 #: pair's lower joint (which is in the same group of the choices), so they cost 0.
 _UPPER_OF_PAIR = {u for _, u in _SPEC.values() if u is not None}
+#: The joints :func:`costs` charges (a pair's lower joint, a lone bone's joint), in index order.
+CHARGED_JOINTS: tuple[int, ...] = tuple(sorted(j for j in _SPEC if j not in _UPPER_OF_PAIR))
+
+
+def pair_upper(joint: int) -> int | None:
+    """The upper joint of the pair ``joint`` is the lower joint of (elbow for a wrist, knee for
+    an ankle), or None."""
+    spec = _SPEC.get(joint)
+    return None if spec is None else spec[1]
 
 
 def costs(joint: int, cand_cam: np.ndarray, joints_cam: np.ndarray) -> np.ndarray:

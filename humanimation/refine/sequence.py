@@ -34,7 +34,11 @@ Residuals (each divided by its scale, so all are dimensionless)
   a few per cent, so it is not imposed exactly); and on the log focal
   length when it is free;
 * the planted ankles' distances to the floor plane over ``FLOOR_SIGMA_M``
-  (soft-L1), and a prior on the plane's tilts from its start.
+  (soft-L1), and a prior on the plane's tilts from its start;
+* the learned pose prior of the choices (:mod:`humanimation.lift.pose_prior`) on
+  each limb's pair of bones, charged on its lower joint (wrists, ankles):
+  ``sqrt(POSE_PRIOR_W x cost + POSE_PRIOR_FLOOR)``, its Jacobian by forward
+  differences in the ray lengths of the joint and the bones it hangs from.
 
 Solved by Levenberg-Marquardt on the exact sparse Jacobian with a banded
 Cholesky per iteration (:mod:`.solver`), soft-L1 loss on the reprojection
@@ -52,6 +56,8 @@ from ..camera import Camera
 from ..skeleton import BONE_KEYS, BONES, KEY_SIDES, NUM_JOINTS, Skeleton
 from .solver import solve_banded_lm
 from .floor import FloorPoints, floor_points
+from ..lift import pose_prior
+from ..skeleton import PARENTS
 
 BONE_SIGMA = 0.01
 KEY_SIGMA = 0.04
@@ -110,6 +116,13 @@ FLOOR_ROLL_SIGMA = 0.05
 #: below the 300 asked; at 6 369-460.  Also at 6 (vs 4): exact 2D 27.7 -> 28.2, 5 px
 #: 64.4 -> 62.9, no camera 60.1 -> 58.8, 20 % missing 65.7 -> 64.1.
 MAX_ITER = 6
+#: Weight of the pose prior in the fit (:mod:`humanimation.lift.pose_prior`, the learned
+#: density of the limbs', spine's and neck's directions the choices use too): per scored
+#: joint and frame the residual sqrt(POSE_PRIOR_W x cost + POSE_PRIOR_FLOOR); 0: no term.
+POSE_PRIOR_W = 0.05
+POSE_PRIOR_FLOOR = 0.01
+#: Finite-difference step of its Jacobian, in z (log ray length).
+POSE_PRIOR_STEP_Z = 1e-4
 
 #: The bones a standing height is the sum of: ankle to head centre along one
 #: leg (both legs at half weight), the pelvis, the spine, the neck.  Only their
@@ -131,6 +144,14 @@ def chain_length_m(lengths_m, chain: dict[str, float] = HEIGHT_CHAIN) -> float:
     return float(sum(w * lengths_m[k] for k, w in chain.items()))
 
 
+#: The joints the pose prior scores in the fit: the limbs' lower joints (wrists, ankles),
+#: each charged for its pair's density (upper arm + forearm, thigh + shank), and, per
+#: joint, the joints whose unknowns its residual is differentiated by (itself, its parent,
+#: its grandparent).  Not the spine and the neck: trunk points are defined differently by
+#: every rig and annotator (see TRUNK_PRIOR_SIGMA), and with them the Pose2Sim 2D reference
+#: lifted went 79.2 / 124.1 -> 80.5 / 132.7 mm (limbs alone: 79.9 / 123.5).
+PRIOR_JOINTS: tuple[int, ...] = tuple(k for k in pose_prior.CHARGED_JOINTS if pose_prior.pair_upper(k) is not None)
+PRIOR_DEPS: dict[int, tuple[int, ...]] = {k: (k, PARENTS[k], PARENTS[PARENTS[k]]) for k in PRIOR_JOINTS}
 GROUP_NAMES: tuple[str, ...] = BONE_KEYS
 BONE_GROUP = np.arange(len(BONE_KEYS))
 #: (right bone, left bone) index pairs for the symmetry prior.
@@ -175,7 +196,9 @@ class RefineResult:
 
 class _Problem:
     def __init__(self, uv_obs, weight, camera, skeleton_prior, fps, sigma_px, estimate_focal, accel_m_s2,
-                 length_sigma=0.08, from_height=False, floor: FloorPoints | None = None):
+                 length_sigma=0.08, from_height=False, floor: FloorPoints | None = None,
+                 prior_w: float = 0.0):
+        self.prior_w = float(prior_w)
         # per bone: the trunk's lengths are looser guesses than the limbs' when from a height
         trunk = np.array([k in TRUNK_BONES for k in BONE_KEYS])
         self.length_sigma = np.where(trunk & (length_sigma >= LENGTH_PRIOR_SIGMA),
@@ -325,6 +348,15 @@ class _Problem:
             r0 += K
             rows.append(r0 + np.arange(2)); cols.append(fl[:2])
             r0 += 2
+        # 7. the pose prior: residual (t, k) per scored joint k, on z of k and of the
+        #    joints its pair hangs from (:meth:`_prior`)
+        self.r_prior = r0
+        if self.prior_w > 0:
+            rp = r0 + np.arange(N * len(PRIOR_JOINTS)).reshape(N, len(PRIOR_JOINTS))
+            for i, k in enumerate(PRIOR_JOINTS):
+                for j in PRIOR_DEPS[k]:
+                    rows.append(rp[:, i]); cols.append(zi[:, j])
+            r0 += N * len(PRIOR_JOINTS)
         self.n_res = r0
         self.rows = np.concatenate(rows)
         self.cols = np.concatenate(cols)
@@ -368,6 +400,31 @@ class _Problem:
         else:
             dlogS[order[n // 2 - 1]] = dlogS[order[n // 2]] = 0.5
         return self.scale0 * float(np.exp(dlogS @ d)), dlogS
+
+    def _prior(self, X, dXdz, with_jac):
+        """The pose prior's residuals (N x len(PRIOR_JOINTS), frame-major) and, with_jac,
+        their Jacobian values in structure order.
+
+        Per scored joint k the cost is evaluated at X and, in the same batch, with the ray
+        length (z) of each of PRIOR_DEPS[k] stepped (forward differences).  The derivatives
+        by the pixel offsets e are left out: the reprojection term holds e to a pixel or
+        so, which turns a bone by a fraction of a degree, while z turns it into depth; with
+        them the fit gave the same errors and ran 1.4 x slower at 10 000 frames.
+        """
+        N = X.shape[0]
+        res = np.empty((N, len(PRIOR_JOINTS)))
+        vals = []
+        for i, k in enumerate(PRIOR_JOINTS):
+            deps = PRIOR_DEPS[k] if with_jac else ()
+            Xs = np.repeat(X[None], 1 + len(deps), axis=0)               # (V, N, 16, 3)
+            for n_, j in enumerate(deps):
+                Xs[1 + n_, :, j] += POSE_PRIOR_STEP_Z * dXdz[:, j]
+            flat = Xs.reshape(-1, NUM_JOINTS, 3)
+            cost = pose_prior.costs(k, flat[:, k][:, None], flat)[:, 0].reshape(len(Xs), N)
+            r = np.sqrt(self.prior_w * np.maximum(cost, 0.0) + POSE_PRIOR_FLOOR)
+            res[:, i] = r[0]
+            vals.extend((r[1:] - r[0]) / POSE_PRIOR_STEP_Z)
+        return res.ravel(), vals
 
     def residuals(self, x, with_jac=False):
         N, J = self.N, NUM_JOINTS
@@ -438,6 +495,11 @@ class _Problem:
                     vals.append((dXdf[ft, fj] @ n) / FLOOR_SIGMA_M)
             res.append(x[o:o + 2] / self.floor_tilt_sigma)
             vals.append(1.0 / self.floor_tilt_sigma)
+        # 7. the pose prior
+        if self.prior_w > 0:
+            res_p, vals_p = self._prior(X, dXdz, with_jac)
+            res.append(res_p)
+            vals.extend(vals_p)
         r = np.concatenate(res)
         if not with_jac:
             return r
@@ -483,7 +545,7 @@ def refine_sequence(joints_init: np.ndarray, uv: np.ndarray, camera: Camera, ske
     base_uv = _fill_missing(uv, init_uv)
     floor_pts, floor_how = floor_points(floor, X0, uv)
     prob = _Problem(base_uv, w, camera, skeleton_prior, fps, sigma_px, estimate_focal, accel_m_s2,
-                    length_prior_sigma, from_height, floor_pts)
+                    length_prior_sigma, from_height, floor_pts, POSE_PRIOR_W)
     # start: ray length of the start joints; offsets that make the start point's pixel
     z0 = np.log(np.linalg.norm(X0, axis=-1))
     e0 = np.where(seen[..., None], np.nan_to_num(init_uv - base_uv), 0.0)
