@@ -40,7 +40,8 @@ Residuals (each divided by its scale, so all are dimensionless)
   ``sqrt(POSE_PRIOR_W x cost + POSE_PRIOR_FLOOR)``, its Jacobian by forward
   differences in the ray lengths of the joint and the bones it hangs from.
 
-Solved by Levenberg-Marquardt on the exact sparse Jacobian with a banded
+Solved by Levenberg-Marquardt on the sparse Jacobian (exact but for the pose
+prior's rows, :meth:`_Problem._prior`) with a banded
 Cholesky per iteration (:mod:`.solver`), soft-L1 loss on the reprojection
 and acceleration residuals, stopped after ``MAX_ITER`` iterations.
 """
@@ -53,11 +54,10 @@ import numpy as np
 import scipy.sparse as sp
 
 from ..camera import Camera
-from ..skeleton import BONE_KEYS, BONES, KEY_SIDES, NUM_JOINTS, Skeleton
+from ..lift import pose_prior
+from ..skeleton import BONE_KEYS, BONES, KEY_SIDES, NUM_JOINTS, PARENTS, Skeleton
 from .solver import solve_banded_lm
 from .floor import FloorPoints, floor_points
-from ..lift import pose_prior
-from ..skeleton import PARENTS
 
 BONE_SIGMA = 0.01
 KEY_SIGMA = 0.04
@@ -117,8 +117,8 @@ FLOOR_ROLL_SIGMA = 0.05
 #: 64.4 -> 62.9, no camera 60.1 -> 58.8, 20 % missing 65.7 -> 64.1.
 MAX_ITER = 6
 #: Weight of the pose prior in the fit (:mod:`humanimation.lift.pose_prior`, the learned
-#: density of the limbs', spine's and neck's directions the choices use too): per scored
-#: joint and frame the residual sqrt(POSE_PRIOR_W x cost + POSE_PRIOR_FLOOR); 0: no term.
+#: density of a limb's two bone directions the choices use too): per scored joint
+#: (PRIOR_JOINTS) and frame the residual sqrt(POSE_PRIOR_W x cost + POSE_PRIOR_FLOOR); 0: no term.
 POSE_PRIOR_W = 0.05
 POSE_PRIOR_FLOOR = 0.01
 #: Finite-difference step of its Jacobian, in z (log ray length).
@@ -406,8 +406,9 @@ class _Problem:
         their Jacobian values in structure order.
 
         Per scored joint k the cost is evaluated at X and, in the same batch, with the ray
-        length (z) of each of PRIOR_DEPS[k] stepped (forward differences).  The derivatives
-        by the pixel offsets e are left out: the reprojection term holds e to a pixel or
+        length (z) of each of PRIOR_DEPS[k] stepped (forward differences).  Left out: the
+        body frame's turn with the other side's shoulder or hip, and the derivatives by the
+        pixel offsets e: the reprojection term holds e to a pixel or
         so, which turns a bone by a fraction of a degree, while z turns it into depth; with
         them the fit gave the same errors and ran 1.4 x slower at 10 000 frames.
         """
