@@ -4,7 +4,12 @@ The CMU walk is played forwards and backwards until it is long enough,
 seen at yaw 60 with 2 px of noise, and each method reconstructs 100, 1000
 and 10 000 frames.  Printed: CPU seconds (process time, so other load on
 the machine matters less) and frames per CPU second, start-up excluded (each
-method first runs once on 50 frames).
+method first runs once on 50 frames).  The issues ask for frames per second
+on one core, so the linear-algebra libraries run one thread here
+(``OMP_NUM_THREADS`` / ``OPENBLAS_NUM_THREADS`` / ``MKL_NUM_THREADS`` = 1 unless
+set): process time counts every thread, and an idle multi-threaded BLAS spins
+(with the default threads on 2 cores: 227-355 / 306-357 / 303-380 frames/s at
+100 / 1 000 / 10 000 frames, against 317 / 391 / 363 with one).
 
     python benchmarks/speed.py [--methods seed,global,sequence] [--lengths 100,1000,10000] [--height-only]
 
@@ -16,11 +21,15 @@ proportions: one more round of choices).
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 import time
 from pathlib import Path
 
-import numpy as np
+for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_var, "1")          # before numpy loads its BLAS
+
+import numpy as np  # noqa: E402
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
