@@ -534,3 +534,34 @@ def test_a_body_sliding_past_a_planted_leg_keeps_its_joints():
     r = run_track(frames, annotations_from_points(uv[0], (320, 240)), options=TrackOptions())
     err = np.linalg.norm(r.tracks.uv - uv, axis=-1)
     assert np.nanmax(err) < 6.0          # bands without the check: the right knee 30-56 px off
+
+
+def test_template_album_keeps_new_looks_and_finds_a_lost_joint_by_them():
+    from humanimation.track.appearance import TemplateBank, search
+    rng = np.random.default_rng(3)
+    look_a = cv2.GaussianBlur(rng.uniform(0, 255, (120, 120)).astype(np.float32), (0, 0), 1.5).astype(np.uint8)
+    look_b = cv2.GaussianBlur(rng.uniform(0, 255, (120, 120)).astype(np.float32), (0, 0), 1.5).astype(np.uint8)
+    bank = TemplateBank(1, 21, album_size=2, album_novelty=0.9)
+    bank.set_key(0, look_a, np.array([60.0, 60.0]))
+    bank.remember(0, look_a, np.array([60.0, 60.0]))       # the keyframe's own look: not kept again
+    assert bank.album[0] == []
+    bank.remember(0, look_b, np.array([60.0, 60.0]))       # a new look: kept
+    assert len(bank.album[0]) == 1
+    bank.remember(0, look_b, np.array([60.3, 60.0]))       # nearly the same look: not kept
+    assert len(bank.album[0]) == 1
+    # the joint, now looking like look_b, lies 7 px right and 4 px down of where it is searched for
+    scene = np.roll(np.roll(look_b, 7, axis=1), 4, axis=0)
+    center = np.array([60.0, 60.0])
+    _, by_key = search(scene, bank.key[0], center, 12)
+    results = [search(scene, t, center, 12) for t in bank.looks(0)]
+    found, best = max(results, key=lambda r: r[1])
+    assert by_key < 0.5 < 0.95 < best
+    np.testing.assert_allclose(found, [67.0, 64.0], atol=0.3)
+    # the album holds at most album_size looks, the oldest going first
+    for k in range(3):
+        other = cv2.GaussianBlur(rng.uniform(0, 255, (120, 120)).astype(np.float32), (0, 0), 1.5).astype(np.uint8)
+        bank.remember(0, other, center)
+    assert len(bank.album[0]) == 2 and len(bank.looks(0)) == 3
+    from humanimation.track.appearance import ncc, patch
+    b_patch = patch(look_b, center, 21)
+    assert all(ncc(b_patch, q) < 0.5 for q in bank.album[0])      # look_b, the oldest, went first

@@ -71,22 +71,47 @@ def _parabola(left: float, mid: float, right: float) -> float:
 
 
 class TemplateBank:
-    """Per-joint templates: the one from the last keyframe, and a recent one.
+    """Per-joint templates: the one from the last keyframe, a recent one, and an album.
 
     The keyframe template never drifts; the recent template follows slow
     changes of appearance (a limb turning) and is replaced only when the
-    point was tracked confidently.
+    point was tracked confidently.  The album keeps up to ``album_size``
+    earlier looks of the joint that differ from each other (a knee bent and
+    straight, a wrist turned): a lost joint is searched for with all of them,
+    since the look it had when it was lost is rarely the keyframe's.
     """
 
-    def __init__(self, n: int, size: int):
+    def __init__(self, n: int, size: int, album_size: int = 0, album_novelty: float = 0.9):
         self.size = size
         self.key = [None] * n
         self.recent = [None] * n
+        self.album_size = album_size
+        self.album_novelty = album_novelty
+        self.album: list[list[np.ndarray]] = [[] for _ in range(n)]
 
     def set_key(self, j: int, image: np.ndarray, uv: np.ndarray) -> None:
         p = patch(image, uv, self.size)
         self.key[j] = p
         self.recent[j] = p
+        self.album[j] = []
+
+    def remember(self, j: int, image: np.ndarray, uv: np.ndarray) -> None:
+        """Add the look at ``uv`` to joint ``j``'s album unless the keyframe template or an album
+        entry already looks like it (NCC >= ``album_novelty``); the oldest entry goes when full."""
+        if self.album_size <= 0 or self.key[j] is None:
+            return
+        p = patch(image, uv, self.size)
+        for q in [self.key[j], *self.album[j]]:
+            c = ncc(p, q)
+            if not np.isfinite(c) or c >= self.album_novelty:
+                return
+        self.album[j].append(p)
+        if len(self.album[j]) > self.album_size:
+            self.album[j].pop(0)
+
+    def looks(self, j: int) -> list[np.ndarray]:
+        """Joint ``j``'s templates to search a lost joint with: the keyframe's, then the album."""
+        return [] if self.key[j] is None else [self.key[j], *self.album[j]]
 
     def update_recent(self, j: int, image: np.ndarray, uv: np.ndarray) -> None:
         self.recent[j] = patch(image, uv, self.size)

@@ -75,6 +75,10 @@ class PassSettings:
         falling linearly to 0 over ``predict_frames``
     reach : a predicted joint stays within this factor of its keyframe bone
         length from its parent
+    album_size : earlier looks of each joint kept for re-acquiring it (0: the
+        keyframe template only); a look is kept when the joint was tracked with
+        confidence above ``album_conf`` and no kept look (nor the keyframe's)
+        matches it at NCC ``album_novelty`` or more (:class:`~.appearance.TemplateBank`)
     background : when a tracked point counts as lying on the static
         background (used when the pass has a background model)
     regions : how the torso and the limb bones are followed as regions
@@ -94,6 +98,9 @@ class PassSettings:
     predict_frames: int = 10
     predict_conf: float = 0.2
     reach: float = 1.2
+    album_size: int = 8
+    album_conf: float = 0.9
+    album_novelty: float = 0.9
     background: BackgroundSettings = field(default_factory=BackgroundSettings)
     regions: RegionSettings = field(default_factory=RegionSettings)
 
@@ -113,7 +120,7 @@ class TrackingPass:
         self.alive = np.zeros(NUM_JOINTS, bool)
         self.hidden = np.zeros(NUM_JOINTS, bool)
         self.vel = np.zeros((NUM_JOINTS, 2))
-        self.templates = TemplateBank(NUM_JOINTS, settings.patch_px)
+        self.templates = TemplateBank(NUM_JOINTS, settings.patch_px, settings.album_size, settings.album_novelty)
         self.key_lengths = np.full(len(bone_lengths(self.uv)), np.nan)
         self.body_px = 0.0
         self.img = None
@@ -241,6 +248,8 @@ class TrackingPass:
         self.uv[alive] = uv_new[alive]
         for j in np.flatnonzero(alive & (conf > s.ncc_update)):
             self.templates.update_recent(j, img, self.uv[j])
+            if conf[j] > s.album_conf:
+                self.templates.remember(j, img, self.uv[j])
 
         # 5. Lost joints are predicted: carried along rigidly with their parent
         #    (the bone keeps its last image vector), else with the mean motion
@@ -263,11 +272,18 @@ class TrackingPass:
             if self.templates.key[j] is None or status[j] == STATUS["lost_appearance"]:
                 continue
             radius = max(int(round(s.recover_frac * self.body_px)), s.flow.win_px)
-            found, best = search(img, self.templates.key[j], self.uv[j], radius)
+            found, best = np.full(2, np.nan), float("nan")
+            for tmpl in self.templates.looks(j):
+                f, b = search(img, tmpl, self.uv[j], radius)
+                if np.isfinite(b) and not (b <= best):        # the best look so far (best NaN: none yet)
+                    found, best = f, b
             if np.isfinite(best) and best >= s.recover_ncc and not self._on_background(j, img, found):
                 self.uv[j] = found
                 alive[j] = True
                 status[j] = STATUS["recovered"]
+                if s.album_size > 0:
+                    # re-acquired, maybe by an album look: the recent template takes the look it has now
+                    self.templates.update_recent(j, img, found)
                 conf[j] = 0.7 * best
         self.lost_frames = np.where(alive, 0, self.lost_frames + 1)
         predicted = ~alive & ~self.hidden & np.isfinite(self.uv[:, 0]) & (self.lost_frames <= s.predict_frames)
