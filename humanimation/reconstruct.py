@@ -57,6 +57,8 @@ def _method_parameters(method: str) -> dict:
                     "height_chain_sigma": s.HEIGHT_CHAIN_SIGMA, "fit_pose_prior_weight": s.POSE_PRIOR_W,
                     "fit_pose_prior_joints": [JOINT_NAMES[k] for k in s.PRIOR_JOINTS],
                     "proportion_percentile": q.PERCENTILE, "proportion_floor": q.FLOOR,
+                    "proportion_ceiling": q.CEILING, "limb_stretch": round(float(np.exp(s.LIMB_STRETCH_LOG)), 4),
+                    "limb_stretch_sigma": s.LIMB_STRETCH_SIGMA,
                     "choice_limb_factor": p.CHOICE_LIMB_FACTOR, "level_view_deg": p.LEVEL_VIEW_DEG,
                     "upright_bones": list(q.UPRIGHT_BONES), "chain_slack": p.CHAIN_SLACK,
                     "focal_chain_tol": p.FOCAL_CHAIN_TOL, "floor": p.FLOOR, "floor_sigma_m": s.FLOOR_SIGMA_M,

@@ -6,7 +6,7 @@ import pytest
 from humanimation.metrics import root_relative_mpjpe_mm
 from humanimation.mocap.synthetic import load_mapped_clip, shared_data_dir, synthesize
 from humanimation.reconstruct import reconstruct
-from humanimation.refine.proportions import FLOOR, KEY_SIDES, key_triangle_depth_m, lengths_from_projections
+from humanimation.refine.proportions import CEILING, FLOOR, KEY_SIDES, key_triangle_depth_m, lengths_from_projections
 from humanimation.refine.sequence import HEIGHT_CHAIN
 from humanimation.skeleton import BONE_KEYS, HEAD_ABOVE_ANKLE_FRACTION, JOINT_INDEX, Skeleton
 
@@ -79,6 +79,50 @@ def test_a_bone_never_seen_keeps_the_table_proportion_and_none_falls_below_the_f
     assert L["right_elbow-right_wrist"] == pytest.approx(FLOOR * k * L0["right_elbow-right_wrist"])
     assert diag["floored"] == ["right_elbow-right_wrist"]
     assert diag["from_table"] == ["left_elbow-left_wrist"]
+
+
+def test_a_track_that_slid_off_its_joint_does_not_make_its_bone_long(walk):
+    case = synthesize(walk.joints_world, walk.fps, yaw_deg=0.0)
+    table = Skeleton.from_height(walk.standing_height_m)
+    depth = case.joints_cam[:, JOINT_INDEX["chest"], 2]
+    clean, d_clean = lengths_from_projections(case.uv_true, depth, case.camera, table, HEIGHT_CHAIN)
+    assert d_clean["capped"] == []
+    uv = case.uv_true.copy()
+    # the right wrist's track slid 3 forearms away from the elbow (onto the background)
+    e, w = JOINT_INDEX["right_elbow"], JOINT_INDEX["right_wrist"]
+    uv[:, w] = uv[:, e] + 3.0 * (uv[:, w] - uv[:, e])
+    est, diag = lengths_from_projections(uv, depth, case.camera, table, HEIGHT_CHAIN)
+    L, L0, k = est.bone_lengths_m, table.bone_lengths_m, diag["scale"]
+    assert diag["capped"] == ["right_elbow-right_wrist"]
+    limbs = [b for b in BONE_KEYS if b not in KEY_SIDES and b not in ("chest-abdomen", "neck-head", "chest-neck")]
+    median_ratio = np.median([L[b] / (k * L0[b]) for b in limbs if b != "right_elbow-right_wrist"] + [CEILING])
+    assert L["right_elbow-right_wrist"] / (k * L0["right_elbow-right_wrist"]) <= CEILING * median_ratio + 1e-9
+    # without the cap it would have been about 3 x the clean length; capped it is 1.6 x (this
+    # rig's forearm is short for its height: the cap is relative to the limbs' median ratio)
+    assert L["right_elbow-right_wrist"] < 1.7 * clean.bone_lengths_m["right_elbow-right_wrist"]
+
+
+def test_the_fit_holds_a_limb_within_its_stretch_of_the_prior():
+    from humanimation.camera import Camera
+    from humanimation.refine import sequence as SQ
+    cam = Camera.from_focal(1000, (1280, 720))
+    prob = SQ._Problem(np.full((3, 16, 2), 640.0), np.ones((3, 16)), cam, Skeleton.from_height(1.7), 30.0, 2.0,
+                       False, 25.0)
+    x = np.zeros(prob.n_params)
+    gi = prob.nz + prob.ne + np.arange(prob.ng)
+    x[gi] = prob.g0
+    rows = slice(prob.r_len + prob.ng, prob.r_len + prob.ng + len(prob.limb_groups))
+    forearm = BONE_KEYS.index("right_elbow-right_wrist")
+    i = list(prob.limb_groups).index(forearm)
+    for factor, expected in ((1.10, 0.0), (1 / 1.10, 0.0), (1.30, np.log(1.30 / 1.15) / SQ.LIMB_STRETCH_SIGMA),
+                             (1 / 1.30, np.log(1.30 / 1.15) / SQ.LIMB_STRETCH_SIGMA)):
+        x[gi[forearm]] = prob.g0[forearm] + np.log(factor)
+        r = prob.residuals(x)[rows]
+        assert r[i] == pytest.approx(expected, abs=1e-9)
+        assert np.count_nonzero(r) == (1 if expected else 0)
+    # trunk bones and the key triangle's sides have no such rows
+    names = [BONE_KEYS[b] for b in prob.limb_groups]
+    assert "chest-abdomen" not in names and "right_shoulder-left_shoulder" not in names
 
 
 @pytest.mark.parametrize("yaw, frontal", [(0.0, True), (60.0, False)])

@@ -22,7 +22,8 @@ round of choices: 98th percentile 95 mm, 95th 92, 90th 87, 80th 84, 70th 96,
 median 95).  A bone that never
 lies parallel to the image (the shoulder width in a three-quarter view)
 gives only a lower bound, so no bone is taken shorter than ``FLOOR`` x its
-table length (at the common scale), and the key triangle keeps the table's
+table length (at the common scale), nor a limb longer than ``CEILING`` x the
+limbs' median ratio to the table (a track that slid off its joint), and the key triangle keeps the table's
 shape (``KEY_SIDES``); the trunk's bones, whose points every rig places
 differently and which a level camera sees nearly parallel, take their
 median image length with a low floor.
@@ -45,6 +46,13 @@ PERCENTILE = 80.0
 #: of the shared clips falls below 0.7: every limb lies parallel to the image
 #: at some time); 0.8 keeps a margin for a bone that never does.
 FLOOR = 0.8
+#: Nor longer than this many times the median ratio of the limbs' tracked lengths to their
+#: table lengths: a bone's image is never longer than the bone, but a track that slid off
+#: its joint is (the demo's forearms, their wrists tracked onto the background and the
+#: trunk: 3.2 x and 1.2 x the table, the fitted skeleton's 2.9 x and 2.7 x, each forearm
+#: then pointing at the camera to fit its image).  People and rigs differ from the table
+#: by 10-25 % bone by bone (the shared CMU rigs' legs 1.10-1.25 x).
+CEILING = 1.25
 #: The trunk's points lie where each rig or annotator puts them, and the spine
 #: is seen nearly parallel to the image by a level camera: its own length is taken.
 TRUNK_FLOOR = 0.5
@@ -133,6 +141,13 @@ def lengths_from_projections(uv: np.ndarray, depth_m: np.ndarray, camera: Camera
     # (the table's where it is never seen); all then scaled by the one factor k
     # that gives the height's chain the table's summed length
     unit = {b: max(seen[b], floor[b] * L0[b]) if np.isfinite(seen[b]) else L0[b] for b in BONE_KEYS}
+    # ... and at most CEILING x the limbs' median ratio to the table (a slid track)
+    limbs = [b for b in BONE_KEYS if b not in TRUNK_BONES and b not in KEY_SIDES and np.isfinite(seen[b])]
+    capped = []
+    if limbs:
+        top = CEILING * float(np.median([unit[b] / L0[b] for b in limbs]))
+        capped = [b for b in limbs if unit[b] > top * L0[b]]
+        unit.update({b: top * L0[b] for b in capped})
     width = "right_shoulder-left_shoulder"
     frontal = (all(np.isfinite(seen[b]) for b in KEY_SIDES) and seen[width] >= FRONTAL_WIDTH * L0[width])
     # the key triangle: the tracks' when seen from the front, else the table's shape
@@ -143,5 +158,7 @@ def lengths_from_projections(uv: np.ndarray, depth_m: np.ndarray, camera: Camera
             "ratio_to_table": {b: round(out[b] / L0[b], 3) for b in BONE_KEYS},
             "key_triangle": "seen from the front: the tracks'" if frontal else "the table's shape",
             "from_table": [b for b in BONE_KEYS if (b in KEY_SIDES and not frontal) or not np.isfinite(seen[b])],
-            "floored": [b for b in BONE_KEYS if b not in KEY_SIDES and np.isfinite(seen[b]) and unit[b] != seen[b]]}
+            "floored": [b for b in BONE_KEYS if b not in KEY_SIDES and b not in capped and np.isfinite(seen[b])
+                        and unit[b] != seen[b]],
+            "capped": capped}
     return Skeleton(out), diag

@@ -96,6 +96,11 @@ ACCEL_M_S2 = 50.0
 
 
 SYMMETRY_SIGMA = 0.04
+#: A limb bone's fitted length may leave its prior (the tracks' proportions) by up to this
+#: log factor freely (beyond the length prior's own pull); farther, each unit of log
+#: length costs 1 / LIMB_STRETCH_SIGMA.
+LIMB_STRETCH_LOG = float(np.log(1.15))
+LIMB_STRETCH_SIGMA = 0.01
 #: A joint said to stand on the floor (a planted ankle) lies this far (metres) from one
 #: plane shared by the whole sequence, the plane's pose being three more unknowns
 #: (its normal's two tilts from the start's, and its offset); beyond ROBUST_SCALE
@@ -319,6 +324,10 @@ class _Problem:
         self.r_len = r0
         rows.append(r0 + np.arange(self.ng)); cols.append(gi)
         r0 += self.ng
+        # 4a. the limbs' lengths held within LIMB_STRETCH of their prior
+        self.limb_groups = np.flatnonzero(~np.isin(np.array(BONE_KEYS), TRUNK_BONES + tuple(KEY_SIDES)))
+        rows.append(r0 + np.arange(len(self.limb_groups))); cols.append(gi[self.limb_groups])
+        r0 += len(self.limb_groups)
         # 4b. left/right symmetry
         ns = len(SYMMETRIC_PAIRS)
         rows.append(np.repeat(r0 + np.arange(ns), 2)); cols.append(gi[SYMMETRIC_PAIRS].ravel())
@@ -471,6 +480,10 @@ class _Problem:
         # 4. length prior
         res.append((g - self.g0) / self.length_sigma)
         vals.append(np.broadcast_to(1.0 / self.length_sigma, (self.ng,)).copy())
+        d = g[self.limb_groups] - self.g0[self.limb_groups]
+        over = np.maximum(np.abs(d) - LIMB_STRETCH_LOG, 0.0)
+        res.append(over / LIMB_STRETCH_SIGMA)
+        vals.append(np.sign(d) * (over > 0) / LIMB_STRETCH_SIGMA)
         res.append((g[SYMMETRIC_PAIRS[:, 0]] - g[SYMMETRIC_PAIRS[:, 1]]) / SYMMETRY_SIGMA)
         vals.append(np.tile([1.0 / SYMMETRY_SIGMA, -1.0 / SYMMETRY_SIGMA], len(SYMMETRIC_PAIRS)))
         if self.from_height:
