@@ -29,7 +29,8 @@ Residuals (each divided by its scale, so all are dimensionless)
 * prior on each bone's log length (``length_prior_sigma``) and, when the
   lengths come from a height, on the summed length of the standing
   height's chain (``HEIGHT_CHAIN``, ``HEIGHT_CHAIN_SIGMA``): the terms that
-  set the scale; a soft left/right symmetry of the paired bones
+  set the scale; each limb bone held within ``LIMB_STRETCH_LOG`` of its
+  prior (farther costs steeply: a slid track must not grow a bone); a soft left/right symmetry of the paired bones
   (``SYMMETRY_SIGMA``: real people and mocap rigs differ left to right by
   a few per cent, so it is not imposed exactly); and on the log focal
   length when it is free;
