@@ -87,7 +87,7 @@ class TrackResult:
     def to_dict(self) -> dict:
         out = self.tracks.to_dict()
         out["status"] = [[STATUS_NAMES[c] for c in row] for row in self.status]
-        out["tracker"] = {"method": "humanimation.track (pyramidal LK + forward-backward + NCC + background check + skeleton checks + torso and limb bands as regions + short skeleton prediction)",
+        out["tracker"] = {"method": "humanimation.track (pyramidal LK + forward-backward + NCC + background check + skeleton checks + torso and limb bands as regions + short skeleton prediction + re-acquisition by an album of each joint's looks)",
                           "flow_scale": self.flow_scale}
         return out
 
