@@ -257,12 +257,12 @@ def costs(joint: int, cand_cam: np.ndarray, joints_cam: np.ndarray) -> np.ndarra
     and the choices add a group's joints up) and joints without a table.
     """
     zero = np.zeros(cand_cam.shape[:-1])
-    if joint not in _SPEC or joint in _UPPER_OF_PAIR or WEIGHT == 0:
+    if joint not in CHARGED_JOINTS or WEIGHT == 0:
         return zero
     T = tables()
     X = joints_cam[:, None]                              # (N, 1, 16, 3): broadcast over candidates
     lp = _log_density(features(joint, cand_cam, X), T[kind(joint)])
-    upper = _SPEC[joint][1]
+    upper = pair_upper(joint)
     if upper is not None:
         alone = ~np.isfinite(lp)
         if alone.any():

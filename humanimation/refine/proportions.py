@@ -36,7 +36,7 @@ import numpy as np
 from ..calibrate.p3p import key_triangle_poses
 from ..camera import Camera
 from ..skeleton import BONE_KEYS, BONES, KEY_JOINTS, KEY_SIDES, Skeleton
-from .sequence import TRUNK_BONES, chain_length_m
+from .sequence import LIMB_BONE_KEYS, TRUNK_BONES, chain_length_m
 
 #: The percentile of a bone's image length x depth / focal taken as its length.
 PERCENTILE = 80.0
@@ -142,7 +142,7 @@ def lengths_from_projections(uv: np.ndarray, depth_m: np.ndarray, camera: Camera
     # that gives the height's chain the table's summed length
     unit = {b: max(seen[b], floor[b] * L0[b]) if np.isfinite(seen[b]) else L0[b] for b in BONE_KEYS}
     # ... and at most CEILING x the limbs' median ratio to the table (a slid track)
-    limbs = [b for b in BONE_KEYS if b not in TRUNK_BONES and b not in KEY_SIDES and np.isfinite(seen[b])]
+    limbs = [b for b in LIMB_BONE_KEYS if np.isfinite(seen[b])]
     capped = []
     if limbs:
         top = CEILING * float(np.median([unit[b] / L0[b] for b in limbs]))

@@ -77,6 +77,8 @@ KEY_SIGMA = 0.04
 #: reference lifted 79.4 / 121.4 -> 80.0 / 121.9 (docs/methods.md, session 9).
 SPINE_SIGMA = 0.15
 TRUNK_BONES = ("chest-abdomen", "neck-head", "chest-neck")
+#: The limbs' bones (and the pelvis'): every bone but the trunk's and the key triangle's sides.
+LIMB_BONE_KEYS: tuple[str, ...] = tuple(k for k in BONE_KEYS if k not in TRUNK_BONES and k not in KEY_SIDES)
 LENGTH_PRIOR_SIGMA = 0.10      # limb lengths from a height and anthropometric fractions
 #: trunk points are defined differently by every rig and annotator (where is the
 #: chest, the neck, the abdomen?), so their lengths from a height are loose guesses
@@ -160,6 +162,8 @@ PRIOR_JOINTS: tuple[int, ...] = tuple(k for k in pose_prior.CHARGED_JOINTS if po
 PRIOR_DEPS: dict[int, tuple[int, ...]] = {k: (k, PARENTS[k], PARENTS[PARENTS[k]]) for k in PRIOR_JOINTS}
 GROUP_NAMES: tuple[str, ...] = BONE_KEYS
 BONE_GROUP = np.arange(len(BONE_KEYS))
+#: The groups (here: bones) of LIMB_BONE_KEYS, whose stretch from the prior is bounded.
+LIMB_GROUPS = np.array([BONE_KEYS.index(k) for k in LIMB_BONE_KEYS])
 #: (right bone, left bone) index pairs for the symmetry prior.
 SYMMETRIC_PAIRS = np.array([(b, BONE_KEYS.index(k.replace("right_", "left_"))) for b, k in enumerate(BONE_KEYS)
                             if "right_" in k and "left_" not in k])
@@ -326,7 +330,7 @@ class _Problem:
         rows.append(r0 + np.arange(self.ng)); cols.append(gi)
         r0 += self.ng
         # 4a. the limbs' lengths held within LIMB_STRETCH of their prior
-        self.limb_groups = np.flatnonzero(~np.isin(np.array(BONE_KEYS), TRUNK_BONES + tuple(KEY_SIDES)))
+        self.limb_groups = LIMB_GROUPS
         rows.append(r0 + np.arange(len(self.limb_groups))); cols.append(gi[self.limb_groups])
         r0 += len(self.limb_groups)
         # 4b. left/right symmetry
