@@ -272,11 +272,9 @@ class TrackingPass:
             if self.templates.key[j] is None or status[j] == STATUS["lost_appearance"]:
                 continue
             radius = max(int(round(s.recover_frac * self.body_px)), s.flow.win_px)
-            found, best = np.full(2, np.nan), float("nan")
-            for tmpl in self.templates.looks(j):
-                f, b = search(img, tmpl, self.uv[j], radius)
-                if np.isfinite(b) and not (b <= best):        # the best look so far (best NaN: none yet)
-                    found, best = f, b
+            # the best match over the keyframe template and the album's looks (flat ones score NaN)
+            hits = [h for h in (search(img, t, self.uv[j], radius) for t in self.templates.looks(j)) if np.isfinite(h[1])]
+            found, best = max(hits, key=lambda h: h[1]) if hits else (np.full(2, np.nan), float("nan"))
             if np.isfinite(best) and best >= s.recover_ncc and not self._on_background(j, img, found):
                 self.uv[j] = found
                 alive[j] = True
