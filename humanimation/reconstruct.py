@@ -46,6 +46,7 @@ def _method_parameters(method: str) -> dict:
         from .refine import pipeline as p
         from .refine import proportions as q
         from .refine import sequence as s
+        from .refine import tracks2d as t2
         out.update({"bone_sigma": s.BONE_SIGMA, "key_and_trunk_sigma": s.KEY_SIGMA, "spine_sigma": s.SPINE_SIGMA,
                     "length_prior_sigma": s.LENGTH_PRIOR_SIGMA, "trunk_prior_sigma": s.TRUNK_PRIOR_SIGMA,
                     "known_length_sigma": s.KNOWN_LENGTH_SIGMA, "symmetry_sigma": s.SYMMETRY_SIGMA,
@@ -53,7 +54,8 @@ def _method_parameters(method: str) -> dict:
                     "robust_scale": s.ROBUST_SCALE, "choice_cutoff_hz": p.CHOICE_CUTOFF_HZ,
                     "choice_cutoff_min_hz": p.CHOICE_CUTOFF_MIN_HZ, "cutoff_ref_noise_torsos": p.CUTOFF_REF_NOISE,
                     "cutoff_ref_fps": p.CUTOFF_REF_FPS, "cutoff_exponent": p.CUTOFF_EXPONENT,
-                    "smooth_above_px": p.SMOOTH_ABOVE_PX, "max_iterations": s.MAX_ITER,
+                    "smooth_above_px": p.SMOOTH_ABOVE_PX, "noise_floor_torsos": t2.NOISE_FLOOR_TORSO,
+                    "max_iterations": s.MAX_ITER,
                     "height_chain_sigma": s.HEIGHT_CHAIN_SIGMA, "fit_pose_prior_weight": s.POSE_PRIOR_W,
                     "fit_pose_prior_joints": [JOINT_NAMES[k] for k in s.PRIOR_JOINTS],
                     "proportion_percentile": q.PERCENTILE, "proportion_floor": q.FLOOR,

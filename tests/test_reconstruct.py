@@ -275,9 +275,13 @@ def test_a_flexing_spine_is_fitted_without_bending_the_body(monkeypatch):
     as the trunk's other bones (KEY_SIGMA), the fit brought the whole body ~15 cm toward
     the camera to keep it short; with the spine's own looser SPINE_SIGMA it does not
     (exact 2D, exact median lengths, 400 frames: camera frame 143 -> 97 mm, root-relative
-    61 -> 54)."""
+    61 -> 54).  Exact 2D taken as exact: no noise floor (with the floor of real tracks,
+    NOISE_FLOOR_TORSO, the fit's sigma is 4 px and both give 149 mm)."""
     from humanimation.metrics import mpjpe_mm
     from humanimation.refine import sequence as seq
+    from humanimation.refine import tracks2d
+
+    monkeypatch.setattr(tracks2d, "NOISE_FLOOR_TORSO", 0.0)
 
     X, fps = load_clip(shared_data_dir() / "mocap/cmu_05_06_dance.bvh", frames=slice(0, 400))
     case = synthesize(X, fps, yaw_deg=0, noise_px=0.0, rng=0)
@@ -357,3 +361,22 @@ def test_the_choices_cutoff_follows_the_noise_density():
     uv[:, JOINT_INDEX["right_hip"]] = [90.0, 172.0]
     uv[:, JOINT_INDEX["left_hip"]] = [110.0, 172.0]
     assert pipeline.torso_px(uv) == pytest.approx(72.0)
+
+
+def test_exact_tracks_are_lifted_as_no_better_than_the_noise_floor(walk):
+    """Real tracks err slowly by about 2 % of the torso (refine/tracks2d.py,
+    NOISE_FLOOR_TORSO), which their jitter does not show: exact 2D shows no jitter, and
+    the noise the method assumes is the floor; 5 px of white noise lies above it."""
+    from humanimation.refine import tracks2d
+
+    X, fps = walk
+    for noise_px in (0.0, 5.0):
+        case = synthesize(X, fps, yaw_deg=60, noise_px=noise_px, rng=0)
+        d = reconstruct(case.tracks, camera=case.camera, height_m=1.75).diagnostics
+        floor = tracks2d.NOISE_FLOOR_TORSO * tracks2d.torso_px(np.asarray(case.tracks.uv, float))
+        assert d["noise_floor_px"] == pytest.approx(floor, abs=1e-3)
+        assert d["estimated_noise_px"] == pytest.approx(max(d["white_noise_px"], floor), abs=1e-3)
+        if noise_px == 0:
+            assert d["white_noise_px"] < 0.2 and d["estimated_noise_px"] == pytest.approx(floor, abs=1e-3)
+        else:
+            assert 4.0 < d["white_noise_px"] < 6.5 and d["estimated_noise_px"] > floor

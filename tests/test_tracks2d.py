@@ -234,3 +234,17 @@ def test_points_that_jump_alone_start_no_swap(monkeypatch):
     assert not find_swaps(uv, g.threshold_px).swapped.any()
     monkeypatch.setattr(tracks2d, "SWAP_CROSS_RATIO", 1e9)           # any frame may toggle
     assert find_swaps(uv, g.threshold_px).summary()["frames_per_pair"] == {"knee": 34}
+
+
+def test_the_noise_floor_is_a_fiftieth_of_the_torso():
+    """Neck 200 px above the mid-hip: a floor of 0.02 x 200 = 4 px, whatever the jitter."""
+    uv = _tracks(noise_px=0.0)
+    uv[:, JOINT_INDEX["neck"]] = (500, 300)
+    uv[:, JOINT_INDEX["right_hip"]] = (480, 500)
+    uv[:, JOINT_INDEX["left_hip"]] = (520, 500)
+    assert tracks2d.NOISE_FLOOR_TORSO == 0.02
+    assert tracks2d.noise_floor_px(uv) == pytest.approx(4.0)
+    uv[::2, JOINT_INDEX["neck"]] = np.nan                  # the median over the frames that show it
+    assert tracks2d.noise_floor_px(uv) == pytest.approx(4.0)
+    uv[:, JOINT_INDEX["neck"]] = np.nan
+    assert tracks2d.noise_floor_px(uv) == 0.0              # no torso anywhere: no floor

@@ -13,7 +13,7 @@ from .butterworth import butterworth_lowpass
 from .floor import planted_mask
 from .proportions import key_triangle_depth_m, lengths_from_projections
 from .sequence import HEIGHT_CHAIN, KNOWN_LENGTH_SIGMA, LENGTH_PRIOR_SIGMA, chain_length_m, refine_sequence
-from .tracks2d import estimate_noise_px, find_glitches, find_swaps, interpolate_gaps, torso_px
+from .tracks2d import estimate_noise_px, find_glitches, find_swaps, interpolate_gaps, noise_floor_px, torso_px
 
 #: Floor on the reprojection sigma, pixels (tracks are never better than this).
 MIN_SIGMA_PX = 0.5
@@ -227,7 +227,9 @@ def lift_sequence(uv: np.ndarray, camera: Camera, skeleton_prior: Skeleton, *, f
     """
     uv = np.asarray(uv, dtype=float)
     require_key_triangle_seen(uv)
-    noise_px = estimate_noise_px(uv)
+    # the white noise the tracks show, but never less than real tracks' slow errors
+    white_px, floor_px = estimate_noise_px(uv), noise_floor_px(uv)
+    noise_px = max(white_px, floor_px)
     # glitches (points off their track for a few frames) are lifted as missing points, and
     # left/right labels a detector kept exchanged for longer are exchanged back
     glitches = find_glitches(uv, fps, noise_px)
@@ -290,6 +292,7 @@ def lift_sequence(uv: np.ndarray, camera: Camera, skeleton_prior: Skeleton, *, f
         gdiag = dict(gdiag)
         gdiag["refinement_skipped"] = f"joints never placed in any frame: {', '.join(never)}"
         return X0, {"global_choice": gdiag, "estimated_noise_px": round(noise_px, 3),
+                    "white_noise_px": round(white_px, 3), "noise_floor_px": round(floor_px, 3),
                     "glitches": glitches.summary(), "swaps": swaps.summary(),
                     "inferred_fraction": float(inferred.mean()), "focal_estimated": False,
                     "focal_rejected": None, **_view_diagnostics(elevation, legs_elevation, limb_factor, chain_slack),
@@ -321,6 +324,8 @@ def lift_sequence(uv: np.ndarray, camera: Camera, skeleton_prior: Skeleton, *, f
     X, skeleton, cam = res.joints_cam, res.skeleton, res.camera
     diag = {
         "estimated_noise_px": round(noise_px, 3),
+        "white_noise_px": round(white_px, 3),
+        "noise_floor_px": round(floor_px, 3),
         "glitches": glitches.summary(),
         "swaps": swaps.summary(),
         "reprojection_sigma_px": round(sigma_px, 3),

@@ -92,6 +92,26 @@ def interpolate_gaps(a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return out, bad
 
 
+#: The least 2D error a point of real tracks has, per coordinate, in torso lengths
+#: (:func:`torso_px`).  The second difference (:func:`estimate_noise_px`) sees only
+#: the white part of a track's error: a tracker's drift, a detector's pose-dependent
+#: offset, where an annotator puts a joint's centre all vary slowly and pass through
+#: it.  Measured on the Pose2Sim clips (benchmarks/track.py): the OpenPose 2D reference
+#: against the projected triangulation lies 8.0 / 5.6 px (median distance) from it on
+#: cam01 / cam02, 2.6 / 2.1 % of their 260 / 224 px torsos per coordinate, while the
+#: second difference reads 2.9 / 1.6 px; our tracks with keyframes every 10 frames read
+#: 0.41 / 0.36 px, 5.4 / 4.8 px from that reference.  (The benchmark's synthetic 2 px
+#: noise on 72 px torsos lies above the floor, 1.4 px.)
+NOISE_FLOOR_TORSO = 0.02
+
+
+def noise_floor_px(uv: np.ndarray) -> float:
+    """``NOISE_FLOOR_TORSO`` x :func:`torso_px` of tracks ``uv`` (N, 16, 2) pixels; 0 when no
+    frame shows the torso."""
+    torso = torso_px(uv)
+    return float(NOISE_FLOOR_TORSO * torso) if np.isfinite(torso) else 0.0
+
+
 def estimate_noise_px(uv: np.ndarray) -> float:
     """2D noise of tracks, pixels: the robust spread of each coordinate's second
     difference over time, ``1.4826 * median |d2 uv| / sqrt(6)`` (white noise of
