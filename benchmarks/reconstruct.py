@@ -86,6 +86,9 @@ def main(argv=None):
                     help="keep every K-th frame (after --max-frames): the same seconds at 1/K of the frame rate")
     ap.add_argument("--clips", choices=("bvh", "asfamc", "all"), default="bvh",
                     help="the four shared BVH clips (default: the issues' targets), the three ASF/AMC ones, or all")
+    ap.add_argument("--known-noise", action="store_true",
+                    help="tell the sequence method the 2D noise added (--noise) instead of letting it "
+                         "estimate it (the estimate never goes below 2 %% of the torso: exact 2D is taken as 1.4 px)")
     args = ap.parse_args(argv)
     if args.every < 1:
         ap.error(f"--every must be a whole number of frames, at least 1 (got {args.every})")
@@ -123,7 +126,8 @@ def main(argv=None):
                     try:
                         P = reconstruct(case.tracks, camera=None if args.no_camera else case.camera,
                                         skeleton=None if height else case.skeleton, height_m=height,
-                                        method=m).joints_cam
+                                        method=m, noise_px=noise if args.known_noise and m == "sequence"
+                                        else None).joints_cam
                     except InputError as e:       # nothing reconstructed (the seed's calibration failed)
                         print(f"  {path.stem} yaw {yaw:.0f} noise {noise:g} {m}: failed: {e}", flush=True)
                         P = np.full_like(case.joints_cam, np.nan)

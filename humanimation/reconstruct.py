@@ -93,7 +93,8 @@ def _why_no_key_triangle(uv, skeleton: Skeleton, camera: Camera, diag: dict) -> 
 
 def reconstruct(tracks: Tracks, *, camera: Camera | None = None, skeleton: Skeleton | None = None,
                 height_m: float | None = None, method: str = "default", frames=None,
-                overrides: dict | None = None, butterworth_hz: float | None = None, progress=None) -> Motion:
+                overrides: dict | None = None, butterworth_hz: float | None = None,
+                noise_px: float | None = None, progress=None) -> Motion:
     """3D joints of every frame from 2D tracks.
 
     Parameters
@@ -107,6 +108,9 @@ def reconstruct(tracks: Tracks, *, camera: Camera | None = None, skeleton: Skele
     butterworth_hz : optional cut-off of a zero-lag Butterworth low-pass applied
         to the 3D result (:func:`humanimation.refine.butterworth.butterworth_lowpass`,
         order 4 per pass, per gap-free segment)
+    noise_px : the tracks' 2D error per coordinate in pixels, when known (0 for exact
+        projections); None: estimated, never below 2 % of the torso's image length
+        (``sequence`` only: :func:`humanimation.refine.pipeline.lift_sequence`)
     progress : optional callable ``(stage, done, total)`` told as the work
         advances (``sequence``: stage "choices" once, then "fit" per solver
         iteration, of at most ``total``)
@@ -116,6 +120,8 @@ def reconstruct(tracks: Tracks, *, camera: Camera | None = None, skeleton: Skele
     Motion with ``joints_cam`` (N, 16, 3) metres in the camera frame.
     """
     method = check_method(method)
+    if noise_px is not None and not (np.isfinite(noise_px) and noise_px >= 0):     # inf is no noise level
+        raise InputError(f"the 2D noise must be a number of pixels, 0 or more, got {noise_px}")
     lengths_known = skeleton is not None
     if skeleton is None:
         if height_m is None:
@@ -143,7 +149,7 @@ def reconstruct(tracks: Tracks, *, camera: Camera | None = None, skeleton: Skele
         joints, diag, skeleton, camera = lift_sequence(
             uv, camera, skeleton, fps=tracks.fps, confidence=tracks.confidence,
             estimate_focal=camera_note != "given", overrides=overrides,
-            lengths_known=lengths_known, progress=progress)
+            lengths_known=lengths_known, noise_px=noise_px, progress=progress)
     if butterworth_hz is not None:
         from .refine.butterworth import butterworth_lowpass
         joints, short = butterworth_lowpass(joints, tracks.fps, cutoff_hz=butterworth_hz)

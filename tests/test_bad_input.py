@@ -487,6 +487,14 @@ def test_non_positive_height(tmp_path, capsys, height):
         assert (code, err) == (1, f"Error: --height-m must be a positive number of metres, got {float(height)}\n")
 
 
+@pytest.mark.parametrize("noise", ["-1", "nan"])
+def test_negative_noise(tmp_path, capsys, noise):
+    good = save_tracks(tmp_path / "t.json", Tracks(*_rng_points(16)[:1], SIZE))
+    code, err = run_cli(capsys, ["reconstruct", good, "--height-m", "1.7", f"--noise-px={noise}", "-o", tmp_path / "m.json"])
+    assert (code, err) == (1, f"Error: --noise-px must be a number of pixels, 0 or more, got {float(noise)}\n")
+    assert not (tmp_path / "m.json").exists()
+
+
 def test_batch_bad_inputs_fail_alone_and_are_named(tmp_path, capsys):
     """Every bad input of the table in one batch folder: each named in the summary, exit code 1."""
     src = tmp_path / "in"

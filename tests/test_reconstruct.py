@@ -380,3 +380,18 @@ def test_exact_tracks_are_lifted_as_no_better_than_the_noise_floor(walk):
             assert d["white_noise_px"] < 0.2 and d["estimated_noise_px"] == pytest.approx(floor, abs=1e-3)
         else:
             assert 4.0 < d["white_noise_px"] < 6.5 and d["estimated_noise_px"] > floor
+
+
+def test_a_known_noise_is_used_as_given(walk):
+    """``noise_px`` given (0: exact projections) replaces the estimate and its floor: the
+    fit's sigma is then its floor MIN_SIGMA_PX, 0.5 px, as before the noise floor."""
+    from humanimation.refine import pipeline
+
+    X, fps = walk
+    case = synthesize(X, fps, yaw_deg=60, noise_px=0.0, rng=0)
+    d = reconstruct(case.tracks, camera=case.camera, height_m=1.75, noise_px=0.0).diagnostics
+    assert d["noise_given"] and d["estimated_noise_px"] == 0.0
+    assert d["reprojection_sigma_px"] == pipeline.MIN_SIGMA_PX
+    assert d["noise_floor_px"] > 1.0                       # recorded, not used
+    with pytest.raises(InputError, match="0 or more"):
+        reconstruct(case.tracks, camera=case.camera, height_m=1.75, noise_px=-1.0)

@@ -26,6 +26,9 @@ def register(sub):
     p.add_argument("--overrides", help="near/far choices file (humanimation/overrides@1)")
     p.add_argument("--butterworth-hz", type=float, default=None,
                    help="also low-pass the 3D joints: zero-lag Butterworth, order 4, this cut-off in Hz (e.g. 6)")
+    p.add_argument("--noise-px", type=float, default=None,
+                   help="the tracks' 2D error per coordinate in pixels, if you know it (0: exact projections); "
+                        "default: estimated from the tracks, at least 2%% of the torso's image length")
     p.add_argument("-o", "--output", required=True, help="motion file to write (humanimation/motion@1)")
     p.add_argument("--force", action="store_true", help="overwrite an existing output")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
@@ -50,11 +53,13 @@ def run(args) -> int:
     skeleton = load_skeleton(args.skeleton) if args.skeleton else None
     if args.height_m is not None and not args.height_m > 0:
         raise InputError(f"--height-m must be a positive number of metres, got {args.height_m}")
+    if args.noise_px is not None and not args.noise_px >= 0:          # (NaN fails too)
+        raise InputError(f"--noise-px must be a number of pixels, 0 or more, got {args.noise_px}")
     overrides = load_overrides(args.overrides) if args.overrides else None
     with ReconstructionBar(disable=args.quiet) as bar:
         motion = reconstruct(tracks, camera=camera, skeleton=skeleton, height_m=args.height_m,
                              method=args.method, overrides=overrides, butterworth_hz=args.butterworth_hz,
-                             progress=bar)
+                             noise_px=args.noise_px, progress=bar)
     save_motion(out, motion, force=True)
     print(summary_line(out, motion), file=sys.stderr)
     for line in note_lines(motion):

@@ -212,10 +212,15 @@ def _round_summary(i: int, res) -> dict:
 def lift_sequence(uv: np.ndarray, camera: Camera, skeleton_prior: Skeleton, *, fps: float,
                   confidence: np.ndarray | None = None, estimate_focal: bool = False,
                   overrides: dict | None = None, sigma_px: float | None = None,
-                  lengths_known: bool = False, progress=None) -> tuple[np.ndarray, dict, Skeleton, Camera]:
+                  lengths_known: bool = False, noise_px: float | None = None,
+                  progress=None) -> tuple[np.ndarray, dict, Skeleton, Camera]:
     """3D joints by global disambiguation + sequence refinement.
 
     uv : (N, 16, 2) pixels, NaN for missing.
+    noise_px : the tracks' 2D error per coordinate, pixels, when the caller knows it (0:
+        exact projections): used as given; None: the larger of the tracks' jitter
+        (:func:`.tracks2d.estimate_noise_px`) and the floor of real tracks
+        (:func:`.tracks2d.noise_floor_px`)
     progress : optional callable ``(stage, done, total)``: ("choices", 1, 1)
         after the choices, ("fit", i, max_iter) after each solver iteration.
 
@@ -229,7 +234,8 @@ def lift_sequence(uv: np.ndarray, camera: Camera, skeleton_prior: Skeleton, *, f
     require_key_triangle_seen(uv)
     # the white noise the tracks show, but never less than real tracks' slow errors
     white_px, floor_px = estimate_noise_px(uv), noise_floor_px(uv)
-    noise_px = max(white_px, floor_px)
+    noise_given = noise_px is not None
+    noise_px = float(noise_px) if noise_given else max(white_px, floor_px)
     # glitches (points off their track for a few frames) are lifted as missing points, and
     # left/right labels a detector kept exchanged for longer are exchanged back
     glitches = find_glitches(uv, fps, noise_px)
@@ -293,6 +299,7 @@ def lift_sequence(uv: np.ndarray, camera: Camera, skeleton_prior: Skeleton, *, f
         gdiag["refinement_skipped"] = f"joints never placed in any frame: {', '.join(never)}"
         return X0, {"global_choice": gdiag, "estimated_noise_px": round(noise_px, 3),
                     "white_noise_px": round(white_px, 3), "noise_floor_px": round(floor_px, 3),
+                    "noise_given": noise_given,
                     "glitches": glitches.summary(), "swaps": swaps.summary(),
                     "inferred_fraction": float(inferred.mean()), "focal_estimated": False,
                     "focal_rejected": None, **_view_diagnostics(elevation, legs_elevation, limb_factor, chain_slack),
@@ -326,6 +333,7 @@ def lift_sequence(uv: np.ndarray, camera: Camera, skeleton_prior: Skeleton, *, f
         "estimated_noise_px": round(noise_px, 3),
         "white_noise_px": round(white_px, 3),
         "noise_floor_px": round(floor_px, 3),
+        "noise_given": noise_given,
         "glitches": glitches.summary(),
         "swaps": swaps.summary(),
         "reprojection_sigma_px": round(sigma_px, 3),
