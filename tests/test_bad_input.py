@@ -487,7 +487,7 @@ def test_non_positive_height(tmp_path, capsys, height):
         assert (code, err) == (1, f"Error: --height-m must be a positive number of metres, got {float(height)}\n")
 
 
-@pytest.mark.parametrize("noise", ["-1", "nan"])
+@pytest.mark.parametrize("noise", ["-1", "nan", "inf"])
 def test_negative_noise(tmp_path, capsys, noise):
     good = save_tracks(tmp_path / "t.json", Tracks(*_rng_points(16)[:1], SIZE))
     code, err = run_cli(capsys, ["reconstruct", good, "--height-m", "1.7", f"--noise-px={noise}", "-o", tmp_path / "m.json"])

@@ -53,7 +53,7 @@ def run(args) -> int:
     skeleton = load_skeleton(args.skeleton) if args.skeleton else None
     if args.height_m is not None and not args.height_m > 0:
         raise InputError(f"--height-m must be a positive number of metres, got {args.height_m}")
-    if args.noise_px is not None and not args.noise_px >= 0:          # (NaN fails too)
+    if args.noise_px is not None and not 0 <= args.noise_px < float("inf"):      # (NaN fails too)
         raise InputError(f"--noise-px must be a number of pixels, 0 or more, got {args.noise_px}")
     overrides = load_overrides(args.overrides) if args.overrides else None
     with ReconstructionBar(disable=args.quiet) as bar:
