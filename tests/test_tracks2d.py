@@ -248,3 +248,13 @@ def test_the_noise_floor_is_a_fiftieth_of_the_torso():
     assert tracks2d.noise_floor_px(uv) == pytest.approx(4.0)
     uv[:, JOINT_INDEX["neck"]] = np.nan
     assert tracks2d.noise_floor_px(uv) == 0.0              # no torso anywhere: no floor
+
+
+def test_short_gaps_are_the_inner_gaps_up_to_the_length():
+    missing = np.zeros((12, 2), bool)
+    missing[[0, 3, 6, 7, 9, 10, 11], 0] = True    # an edge gap, gaps of 1 and 2 frames, a trailing edge gap
+    missing[2:8, 1] = True                       # one gap of 6 frames
+    got = tracks2d.short_gaps(missing, 2)
+    assert np.flatnonzero(got[:, 0]).tolist() == [3, 6, 7]
+    assert not got[:, 1].any()
+    assert np.flatnonzero(tracks2d.short_gaps(missing, 6)[:, 1]).tolist() == [2, 3, 4, 5, 6, 7]

@@ -13,8 +13,13 @@ from .butterworth import butterworth_lowpass
 from .floor import planted_mask
 from .proportions import key_triangle_depth_m, lengths_from_projections
 from .sequence import HEIGHT_CHAIN, KNOWN_LENGTH_SIGMA, LENGTH_PRIOR_SIGMA, chain_length_m, refine_sequence
-from .tracks2d import estimate_noise_px, find_glitches, find_swaps, interpolate_gaps, noise_floor_px, torso_px
+from .tracks2d import (estimate_noise_px, find_glitches, find_swaps, interpolate_gaps, noise_floor_px,
+                       short_gaps, torso_px)
 
+#: A planted ankle's stance is read through gaps in its track up to this long (seconds):
+#: with 20 % of the points missing at random, reading only the seen frames broke the hops'
+#: stances (planted 80 -> 10 % of the ankle-frames, floor points 643 -> 79 at yaw 60).
+PLANTED_GAP_S = 0.05
 #: Floor on the reprojection sigma, pixels (tracks are never better than this).
 MIN_SIGMA_PX = 0.5
 #: Tracks noisier than this (estimated, pixels) are low-passed (Butterworth, zero lag)
@@ -305,8 +310,10 @@ def lift_sequence(uv: np.ndarray, camera: Camera, skeleton_prior: Skeleton, *, f
                     "focal_rejected": None, **_view_diagnostics(elevation, legs_elevation, limb_factor, chain_slack),
                     "estimated_bone_lengths_m": dict(skeleton_prior.bone_lengths_m),
                     "estimated_focal_px": float(camera.focal_px)}, skeleton_prior, camera
-    # planted: from the low-passed tracks (white noise alone moves a point faster than a foot)
-    floor = planted_mask(np.where(np.isfinite(uv), uv_choose, np.nan), X0, camera, fps) if FLOOR else None
+    # planted: from the low-passed tracks (white noise alone moves a point faster than a foot),
+    # through short gaps too (a point missing for a frame breaks no stance), not long ones
+    known = np.isfinite(uv[..., 0]) | short_gaps(~np.isfinite(uv[..., 0]), max(1, int(round(PLANTED_GAP_S * fps))))
+    floor = planted_mask(np.where(known[..., None], uv_choose, np.nan), X0, camera, fps) if FLOOR else None
 
     def fit(with_focal: bool):
         return refine_sequence(X0, uv, camera, skeleton_prior, fps=fps, confidence=confidence, sigma_px=sigma_px,

@@ -73,6 +73,18 @@ GLITCH_BODY_FRACTION = 0.5
 GLITCH_NOISE_FACTOR = 8.0
 
 
+def short_gaps(missing: np.ndarray, max_frames: int) -> np.ndarray:
+    """(N, J) bool: the entries of ``missing`` (N, J) bool that lie in a gap of at most
+    ``max_frames`` frames with a seen frame on both sides (what interpolation fills well)."""
+    out = np.zeros_like(missing, dtype=bool)
+    for j in range(missing.shape[1]):
+        edges = np.flatnonzero(np.diff(np.concatenate([[0], missing[:, j].astype(np.int8), [0]])))
+        for a, b in zip(edges[::2], edges[1::2]):
+            if 0 < a and b < len(missing) and b - a <= max_frames:
+                out[a:b, j] = True
+    return out
+
+
 def interpolate_gaps(a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Fill NaN gaps along axis 0 of ``a`` (N, J, D) linearly per joint; edges take the nearest value.
 
