@@ -258,3 +258,10 @@ def test_short_gaps_are_the_inner_gaps_up_to_the_length():
     assert np.flatnonzero(got[:, 0]).tolist() == [3, 6, 7]
     assert not got[:, 1].any()
     assert np.flatnonzero(tracks2d.short_gaps(missing, 6)[:, 1]).tolist() == [2, 3, 4, 5, 6, 7]
+
+
+def test_true_runs_are_start_stop_pairs():
+    from humanimation.refine.runs import true_runs
+
+    assert true_runs(np.array([1, 1, 0, 1, 0, 0, 1], bool)) == [(0, 2), (3, 4), (6, 7)]
+    assert true_runs(np.zeros(3, bool)) == [] and true_runs(np.ones(3, bool)) == [(0, 3)]

@@ -14,6 +14,7 @@ import numpy as np
 from scipy.signal import butter, filtfilt
 
 from ..errors import InputError
+from .runs import true_runs
 
 
 def butterworth_lowpass(joints: np.ndarray, fps: float, *, cutoff_hz: float = 6.0,
@@ -43,8 +44,7 @@ def butterworth_lowpass(joints: np.ndarray, fps: float, *, cutoff_hz: float = 6.
     finite = np.isfinite(out).all(axis=-1)
     for j in range(out.shape[1]):
         ok = finite[:, j]
-        edges = np.flatnonzero(np.diff(np.concatenate([[0], ok.astype(np.int8), [0]])))
-        for start, stop in zip(edges[::2], edges[1::2]):
+        for start, stop in true_runs(ok):
             if stop - start <= pad:
                 short += 1
                 continue

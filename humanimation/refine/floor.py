@@ -16,6 +16,7 @@ import numpy as np
 from ..camera import Camera
 from ..lift.global_choice import still_steps
 from ..skeleton import JOINT_INDEX as J
+from .runs import true_runs
 from .tracks2d import torso_px
 
 #: A planted ankle stands still at least this long (seconds): at the top of a jump an
@@ -26,8 +27,7 @@ PLANTED_MIN_S = 0.1
 def _long_runs(mask: np.ndarray, min_len: int) -> np.ndarray:
     """(N,) bool: the True runs of ``mask`` (N,) at least ``min_len`` long."""
     out = np.zeros_like(mask)
-    edges = np.flatnonzero(np.diff(np.concatenate([[0], mask.astype(np.int8), [0]])))
-    for a, b in zip(edges[::2], edges[1::2]):
+    for a, b in true_runs(mask):
         if b - a >= min_len:
             out[a:b] = True
     return out

@@ -57,6 +57,7 @@ from scipy.ndimage import median_filter
 
 from ..lift.viterbi import viterbi2
 from ..skeleton import JOINT_INDEX, JOINT_NAMES, KEY_JOINTS, MIRROR_PAIRS, MIRROR_PARTS, PARENTS
+from .runs import true_runs
 
 #: Longest glitch found, seconds (the running median's half-window): about one
 #: frame at 30 fps, two at 60, four at 120.
@@ -78,8 +79,7 @@ def short_gaps(missing: np.ndarray, max_frames: int) -> np.ndarray:
     ``max_frames`` frames with a seen frame on both sides (what interpolation fills well)."""
     out = np.zeros_like(missing, dtype=bool)
     for j in range(missing.shape[1]):
-        edges = np.flatnonzero(np.diff(np.concatenate([[0], missing[:, j].astype(np.int8), [0]])))
-        for a, b in zip(edges[::2], edges[1::2]):
+        for a, b in true_runs(missing[:, j]):
             if 0 < a and b < len(missing) and b - a <= max_frames:
                 out[a:b, j] = True
     return out
@@ -210,8 +210,7 @@ def _out_and_back(candidates: np.ndarray, filled: np.ndarray, threshold: float) 
     N = len(candidates)
     keep = np.zeros_like(candidates)
     for j in np.flatnonzero(candidates.any(axis=0)):
-        edges = np.flatnonzero(np.diff(np.concatenate([[0], candidates[:, j].astype(np.int8), [0]])))
-        for a, b in zip(edges[::2], edges[1::2]):          # frames a .. b-1
+        for a, b in true_runs(candidates[:, j]):          # frames a .. b-1
             if a == 0 or b == N or np.linalg.norm(filled[a - 1, j] - filled[b, j]) <= threshold:
                 keep[a:b, j] = True
     return keep
