@@ -133,6 +133,8 @@ def test_the_key_triangle_is_the_tracks_only_when_seen_from_the_front(walk, yaw,
     est, diag = lengths_from_projections(case.uv_true, depth, case.camera, table, HEIGHT_CHAIN)
     L, L0, k = est.bone_lengths_m, table.bone_lengths_m, diag["scale"]
     width = "right_shoulder-left_shoulder"
+    # the chest is on the midline: its two sides to the shoulders are equal either way
+    assert L["chest-right_shoulder"] == pytest.approx(L["chest-left_shoulder"], rel=1e-12)
     if frontal:
         # the tracks' shape: this rig's shoulders are wider for its chest sides than the table's
         assert not set(KEY_SIDES) & set(diag["from_table"])

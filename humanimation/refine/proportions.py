@@ -150,8 +150,12 @@ def lengths_from_projections(uv: np.ndarray, depth_m: np.ndarray, camera: Camera
         unit.update({b: top * L0[b] for b in capped})
     width = "right_shoulder-left_shoulder"
     frontal = (all(np.isfinite(seen[b]) for b in KEY_SIDES) and seen[width] >= FRONTAL_WIDTH * L0[width])
-    # the key triangle: the tracks' when seen from the front, else the table's shape
+    # the key triangle: the tracks' when seen from the front, else the table's shape; its two
+    # chest-shoulder sides equal either way (the chest is on the midline; measured, 20 deg
+    # down, height only, 2 px: 75.3 -> 69.7 mm, docs/methods.md session 13)
     unit.update({b: seen[b] if frontal else L0[b] for b in KEY_SIDES})
+    sides = [b for b in KEY_SIDES if b != width]
+    unit.update({b: float(np.mean([unit[c] for c in sides])) for b in sides})
     k = chain_length_m(L0, chain) / chain_length_m(unit, chain)
     out = {b: k * unit[b] for b in BONE_KEYS}
     diag = {"scale": float(k), "elevation_deg": float(elevation_deg),
