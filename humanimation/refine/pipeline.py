@@ -241,6 +241,8 @@ def lift_sequence(uv: np.ndarray, camera: Camera, skeleton_prior: Skeleton, *, f
     white_px, floor_px = estimate_noise_px(uv), noise_floor_px(uv)
     noise_given = noise_px is not None
     noise_px = float(noise_px) if noise_given else max(white_px, floor_px)
+    noise_diag = {"estimated_noise_px": round(noise_px, 3), "white_noise_px": round(white_px, 3),
+                  "noise_floor_px": round(floor_px, 3), "noise_given": noise_given}
     # glitches (points off their track for a few frames) are lifted as missing points, and
     # left/right labels a detector kept exchanged for longer are exchanged back
     glitches = find_glitches(uv, fps, noise_px)
@@ -302,9 +304,7 @@ def lift_sequence(uv: np.ndarray, camera: Camera, skeleton_prior: Skeleton, *, f
         never = [JOINT_NAMES[j] for j in range(X0.shape[1]) if not np.isfinite(X0[:, j]).all()]
         gdiag = dict(gdiag)
         gdiag["refinement_skipped"] = f"joints never placed in any frame: {', '.join(never)}"
-        return X0, {"global_choice": gdiag, "estimated_noise_px": round(noise_px, 3),
-                    "white_noise_px": round(white_px, 3), "noise_floor_px": round(floor_px, 3),
-                    "noise_given": noise_given,
+        return X0, {"global_choice": gdiag, **noise_diag,
                     "glitches": glitches.summary(), "swaps": swaps.summary(),
                     "inferred_fraction": float(inferred.mean()), "focal_estimated": False,
                     "focal_rejected": None, **_view_diagnostics(elevation, legs_elevation, limb_factor, chain_slack),
@@ -312,7 +312,7 @@ def lift_sequence(uv: np.ndarray, camera: Camera, skeleton_prior: Skeleton, *, f
                     "estimated_focal_px": float(camera.focal_px)}, skeleton_prior, camera
     # planted: from the low-passed tracks (white noise alone moves a point faster than a foot),
     # through short gaps too (a point missing for a frame breaks no stance), not long ones
-    known = np.isfinite(uv[..., 0]) | short_gaps(~np.isfinite(uv[..., 0]), max(1, int(round(PLANTED_GAP_S * fps))))
+    known = ~inferred | short_gaps(inferred, max(1, int(round(PLANTED_GAP_S * fps))))
     floor = planted_mask(np.where(known[..., None], uv_choose, np.nan), X0, camera, fps) if FLOOR else None
 
     def fit(with_focal: bool):
@@ -337,10 +337,7 @@ def lift_sequence(uv: np.ndarray, camera: Camera, skeleton_prior: Skeleton, *, f
             history.append(_round_summary(1, res))
     X, skeleton, cam = res.joints_cam, res.skeleton, res.camera
     diag = {
-        "estimated_noise_px": round(noise_px, 3),
-        "white_noise_px": round(white_px, 3),
-        "noise_floor_px": round(floor_px, 3),
-        "noise_given": noise_given,
+        **noise_diag,
         "glitches": glitches.summary(),
         "swaps": swaps.summary(),
         "reprojection_sigma_px": round(sigma_px, 3),
