@@ -157,3 +157,11 @@ def test_lift_global_with_a_given_key_triangle_path_is_the_same_and_leaves_it_al
     np.testing.assert_array_equal(X_given, X_alone)
     np.testing.assert_array_equal(path.X, before)
     assert np.isfinite(X_given).all() and np.isnan(before[:, 0]).all()     # the path holds the triangle only
+
+
+def test_cross3_is_the_cross_product():
+    from humanimation.lift.limits import cross3
+    rng = np.random.default_rng(3)
+    a, b = rng.normal(size=(5, 4, 3)), rng.normal(size=(4, 3))
+    np.testing.assert_allclose(cross3(a, b), np.cross(a, b), atol=1e-12)
+    np.testing.assert_allclose(cross3(np.array([1.0, 0, 0]), np.array([0, 1.0, 0])), [0, 0, 1.0])

@@ -95,3 +95,23 @@ def test_shipped_tables_are_rebuilt_from_the_shared_clips():
     for k in built:
         assert built[k].shape == shipped[k].shape
         np.testing.assert_allclose(built[k], shipped[k], atol=1e-5)
+
+
+def test_the_table_is_read_by_linear_interpolation_periodic_in_azimuth():
+    """_log_density at cell centres is the cell's value; half-way across the azimuth seam
+    (azimuth pi) the mean of the first and last cells; below the first elevation cell
+    centre, the first cell's value (clamped)."""
+    table = PP.tables()["elbow"]                       # (E, A): one bone (the upper arm)
+    step = np.radians(PP.GRID_DEG)
+    el, az = PP._grid_axes(PP.GRID_DEG)
+
+    def at(e, a):
+        return PP._log_density(PP._unit_from_angles(np.array([e]), np.array([a])), "elbow")[0]
+
+    i, k = 7, 11
+    assert at(el[i], az[k]) == pytest.approx(table[i, k], abs=1e-9)
+    assert at(el[i] + step / 2, az[k]) == pytest.approx(0.5 * (table[i, k] + table[i + 1, k]), abs=1e-9)
+    assert at(el[i], np.pi - 1e-12) == pytest.approx(0.5 * (table[i, 0] + table[i, -1]), abs=1e-6)
+    assert at(-np.pi / 2 + 1e-9, az[k]) == pytest.approx(table[0, k], abs=1e-6)
+    # NaN features stay NaN
+    assert np.isnan(PP._log_density(np.full((2, 3), np.nan), "elbow")).all()

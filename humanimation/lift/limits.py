@@ -69,6 +69,15 @@ def _dot(a, b):
     return np.einsum("...i,...i->...", a, b)
 
 
+def cross3(a, b):
+    """Cross product of 3-vectors (..., 3), broadcast: numpy's ``np.cross`` without its
+    axis handling, which cost more than the product on the choices' small stacks
+    (a tenth of the ``sequence`` method's time at 100 frames)."""
+    a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
+    b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
+    return np.stack([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0], axis=-1)
+
+
 def body_frame(right_pt, left_pt, low_pt, high_pt=None):
     """(right, up, forward) unit axes, each shape (..., 3), camera frame.
 
@@ -79,7 +88,7 @@ def body_frame(right_pt, left_pt, low_pt, high_pt=None):
     top = 0.5 * (right_pt + left_pt) if high_pt is None else high_pt
     up = top - low_pt
     up = _unit(up - _dot(up, right)[..., None] * right)
-    forward = np.cross(up, right)
+    forward = cross3(up, right)
     return right, up, forward
 
 
@@ -156,7 +165,7 @@ def violation(joint: int, cand_cam: np.ndarray, joints_cam: np.ndarray) -> np.nd
         # the elbow is a hinge: flexing, the forearm turns about the trunk's
         # right axis (a x b points along +right); bending the other way
         # (hyperextension) is limited to ELBOW_HYPEREXTENSION_DEG
-        hyper = np.arcsin(np.clip(-_dot(np.cross(a, b), right), -1, 1))
+        hyper = np.arcsin(np.clip(-_dot(cross3(a, b), right), -1, 1))
         return np.maximum(flex - 160 * _DEG, 0) + np.maximum(hyper - ELBOW_HYPEREXTENSION_DEG * _DEG, 0)
     # legs: pelvis frame
     rh, lh = X[..., J["right_hip"], :], X[..., J["left_hip"], :]
@@ -174,7 +183,7 @@ def violation(joint: int, cand_cam: np.ndarray, joints_cam: np.ndarray) -> np.nd
         a = _unit(X[..., knee, :] - X[..., hip, :])
         b = d_from(knee)
         # flexion is a rotation about -right: sin(flexion) = -(a x b) . right
-        s = -_dot(np.cross(a, b), p_right)
+        s = -_dot(cross3(a, b), p_right)
         flex = np.arcsin(np.clip(s, -1, 1))
         return np.maximum(-10 * _DEG - flex, 0) + _knee_hinge_violation(a, b, -p_right)
     return zero
@@ -192,10 +201,10 @@ def _knee_hinge_violation(thigh, shank, flex_axis):
     (full from 30 degrees of flexion: a straight knee has no axis).
     thigh, shank : (..., 3) unit; flex_axis : (..., 3) unit.
     """
-    c = np.cross(thigh, shank)
+    c = cross3(thigh, shank)
     h = flex_axis - _dot(flex_axis, thigh)[..., None] * thigh
     h = _unit(h)
-    hinge = np.abs(np.arctan2(_dot(c, np.cross(thigh, h)), _dot(c, h)))
+    hinge = np.abs(np.arctan2(_dot(c, cross3(thigh, h)), _dot(c, h)))
     bend = np.arcsin(np.clip(np.linalg.norm(c, axis=-1), 0, 1))
     weight = np.minimum(bend / (30 * _DEG), 1.0)
     return np.maximum(hinge - KNEE_HINGE_DEG * _DEG, 0) * weight

@@ -58,6 +58,7 @@ from functools import lru_cache
 from pathlib import Path
 
 import numpy as np
+from scipy.ndimage import map_coordinates
 
 from ..skeleton import JOINT_INDEX as J
 from ..skeleton import JOINT_NAMES, PARENTS
@@ -189,45 +190,38 @@ def tables() -> dict[str, np.ndarray]:
         return {k: z[k].astype(float) for k in z.files}
 
 
-def _axis_weights(x: np.ndarray, step: float, n: int, wrap: bool):
-    """Interpolation along one grid axis for coordinates x (...,) radians: the lower and
-    upper cell indices (wrapped around for azimuths, clamped for elevations) and the
-    upper cell's weight."""
-    lo0 = -np.pi / 2 if not wrap else -np.pi
-    t = (x - lo0) / step - 0.5
-    i = np.floor(t)
-    w = t - i
-    i = i.astype(int)
-    if wrap:
-        return i % n, (i + 1) % n, w
-    return np.clip(i, 0, n - 1), np.clip(i + 1, 0, n - 1), w
+@lru_cache(maxsize=1)
+def _padded_tables() -> dict[str, np.ndarray]:
+    """The shipped tables with one more cell on both ends of every axis: wrapped
+    around for azimuths, the edge cell repeated for elevations.  Linear
+    interpolation on them at (grid coordinate + 1) is the table's own
+    interpolation, the azimuths periodic and the elevations clamped."""
+    out = {}
+    for k, t in tables().items():
+        for axis in range(t.ndim):
+            t = np.concatenate([t.take([-1], axis), t, t.take([0], axis)], axis=axis) if axis % 2 else \
+                np.concatenate([t.take([0], axis), t, t.take([-1], axis)], axis=axis)
+        out[k] = np.ascontiguousarray(t)
+    return out
 
 
-def _log_density(F: np.ndarray, table: np.ndarray) -> np.ndarray:
-    """Interpolated log density of features F (..., 3 or 6); NaN stays NaN."""
+def _log_density(F: np.ndarray, kind_name: str) -> np.ndarray:
+    """Interpolated log density of features F (..., 3 or 6) in the table ``kind_name``
+    (multilinear, by :func:`scipy.ndimage.map_coordinates`); NaN stays NaN."""
+    table = _padded_tables()[kind_name]
     shape = F.shape[:-1]
     F2 = F.reshape(-1, F.shape[-1])
     out = np.full(len(F2), np.nan)
     ok = np.isfinite(F2).all(axis=-1)
     if ok.any():
-        idx = []                                    # per grid axis: (lower, upper, weight)
         step = np.radians(GRID_DEG if table.ndim == 2 else PAIR_GRID_DEG)
+        coords = []
         for b in range(F2.shape[1] // 3):
             a = angles(F2[ok, 3 * b:3 * b + 3])
-            idx.append(_axis_weights(a[:, 0], step, table.shape[2 * b], wrap=False))
-            idx.append(_axis_weights(a[:, 1], step, table.shape[2 * b + 1], wrap=True))
-        flat = table.ravel()
-        strides = np.cumprod((1,) + table.shape[::-1])[:-1][::-1]      # C order
-        acc = np.zeros(int(ok.sum()))
-        for corner in range(2 ** len(idx)):
-            w = np.ones_like(acc)
-            at = np.zeros(len(acc), dtype=np.intp)
-            for d, (lo, hi, wd) in enumerate(idx):
-                up = (corner >> d) & 1
-                at += (hi if up else lo) * strides[d]
-                w = w * (wd if up else 1.0 - wd)
-            acc += w * flat[at]
-        out[ok] = acc
+            # cell-centre grid coordinates (elevation from -pi/2, azimuth from -pi), + 1 for the padding
+            coords.append((a[:, 0] + np.pi / 2) / step + 0.5)
+            coords.append((a[:, 1] + np.pi) / step + 0.5)
+        out[ok] = map_coordinates(table, np.stack(coords), order=1, mode="nearest", prefilter=False)
     return out.reshape(shape)
 
 
@@ -259,14 +253,13 @@ def costs(joint: int, cand_cam: np.ndarray, joints_cam: np.ndarray) -> np.ndarra
     zero = np.zeros(cand_cam.shape[:-1])
     if joint not in CHARGED_JOINTS or WEIGHT == 0:
         return zero
-    T = tables()
     X = joints_cam[:, None]                              # (N, 1, 16, 3): broadcast over candidates
-    lp = _log_density(features(joint, cand_cam, X), T[kind(joint)])
+    lp = _log_density(features(joint, cand_cam, X), kind(joint))
     upper = pair_upper(joint)
     if upper is not None:
         alone = ~np.isfinite(lp)
         if alone.any():
-            up = _log_density(features(upper, X[..., upper, :], X), T[kind(upper)])
+            up = _log_density(features(upper, X[..., upper, :], X), kind(upper))
             lp = np.where(alone, np.broadcast_to(up, lp.shape), lp)
     return -WEIGHT * np.nan_to_num(lp, nan=0.0)
 
