@@ -181,6 +181,18 @@ CHOICE_RATE_HZ = 30.0
 #: only 86.1 / 83.5 (worst 118.7 / 102.2) / -; level, exact lengths 2 px 43.4 /
 #: 43.4 / 44.3, exact 2D 28.2 / 28.2 / 30.3, height only 2 px 58.9 / 58.7.
 TRIANGLE_UNARY_EXPONENT = 0.5
+#: ... and the limb groups' (step 4) likewise (0 before session 14: the coarse frames' costs
+#: alone).  The joint limits and the posture prior over a mirrored limb's stretch of frames
+#: were outweighed by the motion terms, which tell a mirrored stretch only at its two ends.
+#: Measured (benchmarks/reconstruct.py --max-frames 400, mean root-relative mm of the 8
+#: cases, exponent 0 / 0.3 / 0.5 / 0.7 / 1): height only 2 px 46.3 / 46.6 / 44.8 / 44.7 /
+#: 45.8; exact 2D 28.5 / 27.8 / 27.2 / 28.2 / 29.6; lengths given 2 px 39.9 / 39.7 / 39.4 /
+#: 38.2 / 39.8; 20 % missing 50.2 / 48.3 / 50.2 / 50.1 / 50.9; noise seed 1 48.8 / 47.0 /
+#: 47.1 / 46.9 / 46.4.  At 0.5 also: no camera 48.3 -> 46.4, 5 px 63.4 -> 63.3, 20 / 30 deg
+#: down 69.7 / 80.0 -> 69.1 / 77.0 but 10 deg down 58.7 -> 60.9, 1 % glitches 49.4 -> 49.0,
+#: ASF/AMC exact 26.9 -> 25.6 and 2 px 74.7 -> 69.1, 60 fps 58.8 -> 57.6 (30 fps: no coarse
+#: frames, unchanged); the Pose2Sim 2D reference lifted 83 / 119 -> 82.5 / 118.8.
+LIMB_UNARY_EXPONENT = 0.5
 
 
 def _coarse_to_fine(Xs, Us, w_acc, fps, X_vel=None, w_vel=0.0, unary_exponent=0.0):
@@ -457,7 +469,7 @@ def lift_global(uv: np.ndarray, camera: Camera, skeleton: Skeleton, *, fps: floa
         Xv, w_vel = None, 0.0
         if li == LEG_LEVEL and ANKLE_SPEED_M_S > 0:
             Xv, w_vel = _planted_ankles(level, per_group, uv, X, camera, fps, K)
-        choice = _coarse_to_fine(Xs, Us, w_acc, fps, Xv, w_vel)
+        choice = _coarse_to_fine(Xs, Us, w_acc, fps, Xv, w_vel, unary_exponent=LIMB_UNARY_EXPONENT)
         for b, (g, (cand, unary, combos)) in enumerate(zip(level, per_group)):
             k = choice[b]
             for i, j in enumerate(g):
