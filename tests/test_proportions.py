@@ -305,3 +305,22 @@ def test_a_focal_estimate_that_moves_the_height_chain_is_held_at_the_default(wal
     assert "moved the height's chain 1.2" in m.diagnostics["focal_rejected"]
     assert m.diagnostics["estimated_focal_px"] == pytest.approx(default_f)
     assert [r["round"] for r in m.diagnostics["rounds"]] == [0, 1]
+
+
+def test_a_head_seen_short_in_every_frame_is_held_at_its_floor_and_the_spine_is_not(walk):
+    """A person leaning toward the camera: the head's image (neck -> head centre) is short in
+    every frame.  The head is held at HEAD_FLOOR x the table (people and rigs agree on it to
+    ~15 %); the spine, whose points every rig places differently, only at TRUNK_FLOOR."""
+    from humanimation.refine.proportions import HEAD_FLOOR, TRUNK_FLOOR
+    case = synthesize(walk.joints_world, walk.fps, yaw_deg=0.0)
+    table = Skeleton.from_height(walk.standing_height_m)
+    uv = case.uv_true.copy()
+    neck, head, chest, abdomen = (JOINT_INDEX[n] for n in ("neck", "head", "chest", "abdomen"))
+    uv[:, head] = uv[:, neck] + 0.3 * (uv[:, head] - uv[:, neck])          # 0.3 x the head's true image
+    uv[:, abdomen] = uv[:, chest] + 0.2 * (uv[:, abdomen] - uv[:, chest])  # the spine's: 0.2 x
+    est, diag = lengths_from_projections(uv, case.joints_cam[:, chest, 2], case.camera, table, HEIGHT_CHAIN)
+    k, L, L0 = diag["scale"], est.bone_lengths_m, table.bone_lengths_m
+    assert HEAD_FLOOR == pytest.approx(0.9) and TRUNK_FLOOR == pytest.approx(0.5)
+    assert L["neck-head"] == pytest.approx(HEAD_FLOOR * k * L0["neck-head"])
+    assert L["chest-abdomen"] == pytest.approx(TRUNK_FLOOR * k * L0["chest-abdomen"])
+    assert {"neck-head", "chest-abdomen"} <= set(diag["floored"])

@@ -26,7 +26,7 @@ table length (at the common scale), nor a limb longer than ``CEILING`` x the
 limbs' median ratio to the table (a track that slid off its joint), and the key triangle keeps the table's
 shape (``KEY_SIDES``); the trunk's bones, whose points every rig places
 differently and which a level camera sees nearly parallel, take their
-median image length with a low floor.
+median image length with a low floor (the head a higher one, ``HEAD_FLOOR``).
 """
 
 from __future__ import annotations
@@ -57,6 +57,17 @@ CEILING = 1.25
 #: is seen nearly parallel to the image by a level camera: its own length is taken.
 TRUNK_FLOOR = 0.5
 TRUNK_PERCENTILE = 50.0
+#: ... but the head (neck to head centre) is a trunk bone whose length people and rigs agree
+#: on: 0.98-1.16 x the table on the seven shared CMU clips (four rigs), 1.04 on the Pose2Sim
+#: subject.  Seen by a camera the person leans toward, its image is short in every frame
+#: (Pose2Sim cam02: its median 0.77 x the table), and a head taken that short was placed
+#: beside the neck instead of in front of it (on the wrong side in 76 % of the frames).  So it
+#: is never taken shorter than HEAD_FLOOR x the table, below every rig's.  Measured
+#: (benchmarks/track.py's 2D reference lifted with the height, root-relative / camera-frame
+#: MPJPE): cam02 118.8 / 165.4 -> 108.4 / 109.5 mm, cam01 unchanged (82.5); on the mocap
+#: benchmark no clip's head reaches the floor (session 14).
+HEAD_FLOOR = 0.9
+HEAD_BONE = "neck-head"
 #: The key triangle keeps the table's shape (at the common scale) unless it was
 #: seen from the front: it is seen foreshortened in every other view, and P3P's
 #: tilt is sensitive to its shape.  Measured (benchmarks/reconstruct.py, height
@@ -136,7 +147,7 @@ def lengths_from_projections(uv: np.ndarray, depth_m: np.ndarray, camera: Camera
         q = TRUNK_PERCENTILE if key in TRUNK_BONES else PERCENTILE
         seen[key] = float(np.percentile(length, q)) if length.size else np.nan
     L0 = prior.bone_lengths_m
-    floor = {b: TRUNK_FLOOR if b in TRUNK_BONES else FLOOR for b in BONE_KEYS}
+    floor = {b: HEAD_FLOOR if b == HEAD_BONE else TRUNK_FLOOR if b in TRUNK_BONES else FLOOR for b in BONE_KEYS}
     # each bone: what the tracks show, at least its floor x its table length
     # (the table's where it is never seen); all then scaled by the one factor k
     # that gives the height's chain the table's summed length
