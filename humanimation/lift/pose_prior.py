@@ -198,10 +198,11 @@ def _padded_tables() -> dict[str, np.ndarray]:
     interpolation, the azimuths periodic and the elevations clamped."""
     out = {}
     for k, t in tables().items():
-        for axis in range(t.ndim):
-            t = np.concatenate([t.take([-1], axis), t, t.take([0], axis)], axis=axis) if axis % 2 else \
-                np.concatenate([t.take([0], axis), t, t.take([-1], axis)], axis=axis)
-        out[k] = np.ascontiguousarray(t)
+        for axis in range(t.ndim):                # (elevation, azimuth[, elevation, azimuth])
+            width = [(0, 0)] * t.ndim
+            width[axis] = (1, 1)
+            t = np.pad(t, width, mode="wrap" if axis % 2 else "edge")
+        out[k] = t
     return out
 
 
