@@ -287,3 +287,48 @@ def test_annotate_command_serves_until_interrupted(video, tmp_path):
         rest = proc.communicate(timeout=10)[1]
     assert proc.returncode == 0
     assert f"saved 1 time(s) to {out}" in rest
+
+
+def test_next_doubtful_frame_steps_through_lost_and_unsure_stretches(browser, video, tmp_path):
+    """The tracks lose the left wrist over frames 3-5 and are unsure of the right knee from
+    frame 8 on: "Next doubtful frame" goes to 3, then 8, then wraps to 3; the page names the
+    joints and how long their stretch is."""
+    pts = np.array(points_16())
+    uv = np.repeat(pts[None], N, axis=0)
+    conf = np.ones((N, 16))
+    uv[3:6, JOINT_NAMES.index("left_wrist")] = np.nan
+    conf[8:, JOINT_NAMES.index("right_knee")] = 0.3
+    s = Served(video, tmp_path / "ann.json", tracks=Tracks(uv, (W, H), 24.0, conf))
+    ctx = browser.new_context(viewport={"width": 1100, "height": 800})
+    try:
+        pg = ctx.new_page()
+        pg.goto(s.url)
+        pg.wait_for_function("window.annotatorReady === true", timeout=15000)
+        assert "2 stretch starts" in pg.locator("#doubt-count").text_content()
+        for want, joint, frames in ((3, "left wrist", 3), (8, "right knee", N - 8), (3, "left wrist", 3)):
+            pg.click("#doubt")
+            pg.wait_for_function(f"document.getElementById('view').dataset.frame === '{want}'", timeout=5000)
+            status = pg.locator("#status").text_content()
+            assert f"Frame {want}:" in status and f"{joint} ({frames} frames)" in status
+    finally:
+        ctx.close()
+        s.close()
+
+
+def test_doubtful_starts_are_where_a_joints_lost_or_unsure_stretch_begins():
+    from humanimation.track.review import DOUBT_CONFIDENCE, DOUBT_MIN_FRAMES, doubtful, doubtful_starts
+    assert DOUBT_MIN_FRAMES == 3
+    uv = np.zeros((10, 16, 2))
+    conf = np.ones((10, 16))
+    uv[2:4, 5] = np.nan                                        # lost, frames 2-3
+    conf[2, 9] = DOUBT_CONFIDENCE - 0.01                       # unsure, frame 2 only
+    conf[6:, 9] = 0.0                                          # unsure again from 6 to the end
+    conf[7, 1] = DOUBT_CONFIDENCE                              # exactly at the threshold: fine
+    assert doubtful(uv, conf).sum() == 2 + 1 + 4
+    assert doubtful_starts(uv, conf, min_frames=1) == [
+        {"frame": 2, "joints": [JOINT_NAMES[5], JOINT_NAMES[9]], "frames": [2, 1]},
+        {"frame": 6, "joints": [JOINT_NAMES[9]], "frames": [4]}]
+    assert doubtful_starts(uv, min_frames=1) == [{"frame": 2, "joints": [JOINT_NAMES[5]], "frames": [2]}]  # no conf
+    # stretches shorter than DOUBT_MIN_FRAMES are not listed
+    assert doubtful_starts(uv, conf) == [{"frame": 6, "joints": [JOINT_NAMES[9]], "frames": [4]}]
+    assert doubtful_starts(np.zeros((5, 16, 2))) == []

@@ -11,7 +11,8 @@ Routes::
 
     GET  /                      the page (index.html)
     GET  /annotate.js, /annotate.css
-    GET  /api/info              video size, frames, fps, joints, parents, saved annotations
+    GET  /api/info              video size, frames, fps, joints, parents, saved annotations, and
+                                where the tracks are doubtful (:func:`humanimation.track.review.doubtful_starts`)
     GET  /api/frame/T.jpg       frame T as JPEG
     GET  /api/tracks/T          tracked points of frame T: {"uv": [[u, v] | null] x 16}
     POST /api/annotations       the annotations JSON; 200 {"saved": path} or 400 {"error": msg}
@@ -31,6 +32,7 @@ import numpy as np
 from ..errors import InputError
 from ..io.annotations import annotations_from_dict, save_annotations
 from ..skeleton import JOINT_NAMES, PARENTS
+from ..track.review import DOUBT_CONFIDENCE, doubtful_starts
 
 PAGE_DIR = Path(__file__).resolve().parent / "annotate"
 #: URL path -> (file in PAGE_DIR, content type).  Nothing else is served from disk.
@@ -62,6 +64,7 @@ class AnnotationApp:
         self.out_path = Path(out_path)
         self.tracks = tracks
         self.annotations = annotations
+        self.doubtful = [] if tracks is None else doubtful_starts(tracks.uv, tracks.confidence)
         self._lock = threading.Lock()
         self.saves = 0
 
@@ -70,6 +73,7 @@ class AnnotationApp:
         return {"image_size": [w, h], "n_frames": self.source.n_frames, "fps": self.source.fps,
                 "joint_names": list(JOINT_NAMES), "parents": list(PARENTS),
                 "has_tracks": self.tracks is not None,
+                "doubtful": self.doubtful, "doubt_confidence": DOUBT_CONFIDENCE,
                 "output": str(self.out_path),
                 "annotations": None if self.annotations is None else self.annotations.to_dict()}
 

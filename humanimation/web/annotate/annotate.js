@@ -212,6 +212,17 @@
     setPoint(n, null); $("place").value = ""; draw();
   }
 
+  // The next frame (after the one shown, wrapping around) where a tracked joint's lost or
+  // unsure stretch starts (the server's list: humanimation/track/review.py).
+  async function nextDoubtful() {
+    const list = S.info.doubtful || [];
+    if (!list.length) return;
+    const next = list.find((d) => d.frame > S.t) || list[0];
+    await loadFrame(next.frame);
+    const what = next.joints.map((n, i) => `${n.replace("_", " ")} (${next.frames[i]} frames)`).join(", ");
+    setStatus(`Frame ${next.frame}: lost or unsure in the tracks from here: ${what}`, "doubt");
+  }
+
   function clearFrame() {
     delete S.keyframes[String(S.t)]; delete S.placedOrder[String(S.t)]; draw();
   }
@@ -245,16 +256,22 @@
     $("undo").onclick = undo;
     $("hide").onclick = hide;
     $("clear").onclick = clearFrame;
+    const nd = (S.info.doubtful || []).length;
+    $("doubt").disabled = nd === 0;
+    $("doubt").onclick = nextDoubtful;
+    $("doubt-count").textContent = S.info.has_tracks
+      ? `${nd} stretch start${nd === 1 ? "" : "s"} (confidence < ${S.info.doubt_confidence} or lost)` : "no tracks given";
     window.addEventListener("keydown", (ev) => {
       if (ev.target.tagName === "INPUT" || ev.target.tagName === "SELECT") return;
       if (ev.key === "ArrowLeft") loadFrame(S.t - 1);
       if (ev.key === "ArrowRight") loadFrame(S.t + 1);
+      if (ev.key === "d" || ev.key === "D") nextDoubtful();
     });
     await loadFrame(0);
     window.annotatorReady = true;
   }
 
   // For tests and the curious: the live state.
-  window.annotator = { state: S, save, loadFrame, payload };
+  window.annotator = { state: S, save, loadFrame, payload, nextDoubtful };
   init().catch((e) => setStatus(`could not start: ${e}`, "error"));
 })();
