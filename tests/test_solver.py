@@ -38,13 +38,24 @@ def _chain_problem(n_frames=40, per_frame=6, n_global=3, seed=0):
 
 def test_lower_band_storage_and_bandwidth_check():
     A = sp.csr_matrix(np.array([[4.0, 1, 2, 0], [1, 5, 0, 3], [2, 0, 6, 1], [0, 3, 1, 7]]))
-    ab = _lower_band(A, 4, max_kd=2)
+    ab, layout = _lower_band(A, 4, max_kd=2)
     assert ab.shape == (3, 4)                          # half-bandwidth 2
     np.testing.assert_array_equal(ab[0], [4, 5, 6, 7])
     np.testing.assert_array_equal(ab[1, :3], [1, 0, 1])
     np.testing.assert_array_equal(ab[2, :2], [2, 3])
     with pytest.raises(ValueError, match="half-bandwidth 2 exceeds 1"):
         _lower_band(A, 4, max_kd=1)
+    # the same structure, new values: the layout is reused and the band is the new matrix's
+    B = A.copy()
+    B.data = B.data * 2.0
+    ab2, layout2 = _lower_band(B, 4, max_kd=2, layout=layout)
+    assert layout2 is layout
+    np.testing.assert_array_equal(ab2, 2.0 * ab)
+    # another structure: a new layout, never a stale one
+    C = sp.csr_matrix(np.array([[4.0, 1, 0, 0], [1, 5, 0, 0], [0, 0, 6, 1], [0, 0, 1, 7]]))
+    ab3, layout3 = _lower_band(C, 4, max_kd=2, layout=layout)
+    assert layout3 is not layout and ab3.shape == (2, 4)
+    np.testing.assert_array_equal(ab3[1, :3], [1, 0, 1])
 
 
 @pytest.mark.parametrize("n, block", [(50, 8), (53, 7), (41, 20), (30, 3), (30, 64)])

@@ -36,27 +36,55 @@ class NotPositiveDefinite(Exception):
     pass
 
 
-def _lower_band(A, n: int, max_kd: int) -> np.ndarray:
-    """Lower band storage (kd + 1, n) of a symmetric sparse matrix: ``ab[i - j, j] = A[i, j]``.
+@dataclass
+class BandLayout:
+    """Where each stored entry of a sparse symmetric matrix goes in lower band storage:
+    the matrix's structure (CSR ``indptr``, ``indices``), which entries lie on or below
+    the diagonal (``lower``), their flat positions in the band (``at``) and the
+    half-bandwidth ``kd``.  Levenberg-Marquardt's normal matrices share one structure
+    (the Jacobian's pattern does not change between iterations), so it is found once."""
 
-    kd is the matrix's own half-bandwidth, at most ``max_kd`` (else ValueError).
-    Duplicate entries are summed, as in the sparse matrix itself, without sorting its
-    indices first (a product of sparse matrices comes unsorted; sorting its 10 M entries
-    took about a quarter of this function's time at 10 000 frames: 5.7 -> 4.2 s CPU over
-    one fit).
-    """
-    A = A.tocsr()                                    # (a product of sparse matrices already is)
+    indptr: np.ndarray
+    indices: np.ndarray
+    lower: np.ndarray
+    at: np.ndarray
+    kd: int
+
+    def fits(self, A) -> bool:
+        return (A.indptr.shape == self.indptr.shape and A.indices.shape == self.indices.shape
+                and np.array_equal(A.indptr, self.indptr) and np.array_equal(A.indices, self.indices))
+
+
+def band_layout(A, n: int, max_kd: int) -> BandLayout:
+    """The :class:`BandLayout` of a symmetric CSR matrix (n, n); kd is the matrix's own
+    half-bandwidth, at most ``max_kd`` (else ValueError)."""
     rows = np.repeat(np.arange(n), np.diff(A.indptr))
     d = rows - A.indices
     lower = d >= 0
-    d, c, v = d[lower], A.indices[lower], A.data[lower]
+    d, c = d[lower], A.indices[lower]
     kd = int(np.max(d)) if d.size else 0
     if kd > max_kd:
         raise ValueError(f"matrix half-bandwidth {kd} exceeds {max_kd}: "
                          "the unknowns are not ordered frame by frame")
     # LAPACK's layout (Fortran order: no copy on the way in); entry [d, c] at d + (kd + 1) c
-    flat = np.bincount(d + (kd + 1) * c.astype(np.int64), weights=v, minlength=(kd + 1) * n)
-    return flat.reshape((kd + 1, n), order="F")
+    return BandLayout(A.indptr.copy(), A.indices.copy(), lower, d + (kd + 1) * c.astype(np.int64), kd)
+
+
+def _lower_band(A, n: int, max_kd: int, layout: BandLayout | None = None) -> tuple[np.ndarray, BandLayout]:
+    """Lower band storage (kd + 1, n) of a symmetric sparse matrix: ``ab[i - j, j] = A[i, j]``,
+    and its :class:`BandLayout` (``layout`` is reused when A has its structure).
+
+    Duplicate entries are summed, as in the sparse matrix itself, without sorting its
+    indices first (a product of sparse matrices comes unsorted; sorting its 10 M entries
+    took about a quarter of this function's time at 10 000 frames: 5.7 -> 4.2 s CPU over
+    one fit; the layout found once instead of every iteration: 4.5 -> 2.2 s over the six
+    calls of one fit at 10 000 frames, the same numbers).
+    """
+    A = A.tocsr()                                    # (a product of sparse matrices already is)
+    if layout is None or not layout.fits(A):
+        layout = band_layout(A, n, max_kd)
+    flat = np.bincount(layout.at, weights=A.data[layout.lower], minlength=(layout.kd + 1) * n)
+    return flat.reshape((layout.kd + 1, n), order="F"), layout
 
 
 def _band_cholesky(ab):
@@ -160,6 +188,7 @@ def _solve_banded_lm(fun, x0, *, local_order: np.ndarray, global_idx: np.ndarray
     r, J = fun(x)
     w, cost = _robust(r, robust_rows, f_scale)
     lam = lam0
+    layout = None
     it = 0
     reason = "maximum iterations reached"
     success = False
@@ -169,7 +198,7 @@ def _solve_banded_lm(fun, x0, *, local_order: np.ndarray, global_idx: np.ndarray
         Jl = Jw[:, local_order]
         Jg = Jw[:, global_idx].toarray() if ng else np.zeros((Jw.shape[0], 0))
         rw = w * r
-        band0 = _lower_band(Jl.T @ Jl, nl, bandwidth)
+        band0, layout = _lower_band(Jl.T @ Jl, nl, bandwidth, layout)
         Bm = Jl.T @ Jg                                   # (nl, ng)
         C = Jg.T @ Jg
         gl = Jl.T @ rw
