@@ -189,6 +189,7 @@ def _solve_banded_lm(fun, x0, *, local_order: np.ndarray, global_idx: np.ndarray
     w, cost = _robust(r, robust_rows, f_scale)
     lam = lam0
     layout = None
+    work = None
     it = 0
     reason = "maximum iterations reached"
     success = False
@@ -207,8 +208,11 @@ def _solve_banded_lm(fun, x0, *, local_order: np.ndarray, global_idx: np.ndarray
         diagC = np.diag(C).copy()
         rhs = np.asfortranarray(np.column_stack([gl, Bm]) if ng else gl[:, None])
         improved = False
+        if work is None or work.shape != band0.shape:
+            work = np.empty_like(band0, order="F")   # LAPACK factors in place: one buffer per fit
         for _ in range(12):
-            band = band0.copy(order="F")
+            band = work
+            np.copyto(band, band0)
             band[0] += lam * (diagA + 1e-9 * diagA.mean()) + 1e-12
             try:
                 # A = L L^T; with y = L^-1 [g_l, B], the Schur complement is
