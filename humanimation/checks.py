@@ -21,6 +21,14 @@ def is_finite_number(x) -> bool:
         return False
 
 
+def check_noise_px(value, what: str) -> float:
+    """A 2D noise level (pixels, 0 or more, finite) as a float, else InputError naming ``what``
+    (NaN and inf are refused: neither is a noise level)."""
+    if not (is_finite_number(value) and float(value) >= 0):
+        raise InputError(f"{what} must be a number of pixels, 0 or more, got {value}")
+    return float(value)
+
+
 def existing_file(path, what: str) -> Path:
     """``path`` as a Path, or an :class:`InputError` "<what> <path> does not exist"
     / "... is a directory, not a file"."""

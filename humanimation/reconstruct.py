@@ -7,7 +7,7 @@ import time
 import numpy as np
 
 from .camera import Camera
-from .checks import require_key_triangle_seen
+from .checks import check_noise_px, require_key_triangle_seen
 from .errors import InputError
 from .io.motion import Motion
 from .io.tracks import Tracks
@@ -121,8 +121,8 @@ def reconstruct(tracks: Tracks, *, camera: Camera | None = None, skeleton: Skele
     Motion with ``joints_cam`` (N, 16, 3) metres in the camera frame.
     """
     method = check_method(method)
-    if noise_px is not None and not (np.isfinite(noise_px) and noise_px >= 0):     # inf is no noise level
-        raise InputError(f"the 2D noise must be a number of pixels, 0 or more, got {noise_px}")
+    if noise_px is not None:
+        noise_px = check_noise_px(noise_px, "the 2D noise")
     lengths_known = skeleton is not None
     if skeleton is None:
         if height_m is None:

@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import sys
 
+from ..checks import check_noise_px
 from ..errors import InputError
 from .convert import add_keypoint_options, keypoint_kwargs
 
@@ -53,8 +54,8 @@ def run(args) -> int:
     skeleton = load_skeleton(args.skeleton) if args.skeleton else None
     if args.height_m is not None and not args.height_m > 0:
         raise InputError(f"--height-m must be a positive number of metres, got {args.height_m}")
-    if args.noise_px is not None and not 0 <= args.noise_px < float("inf"):      # (NaN fails too)
-        raise InputError(f"--noise-px must be a number of pixels, 0 or more, got {args.noise_px}")
+    if args.noise_px is not None:
+        check_noise_px(args.noise_px, "--noise-px")          # before the progress bar, naming the option
     overrides = load_overrides(args.overrides) if args.overrides else None
     with ReconstructionBar(disable=args.quiet) as bar:
         motion = reconstruct(tracks, camera=camera, skeleton=skeleton, height_m=args.height_m,
