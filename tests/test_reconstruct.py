@@ -150,6 +150,29 @@ def test_elbow_hinge_pin():
     assert violation(J["right_wrist"], back, X)[0] == pytest.approx(np.radians(25), abs=1e-6)
 
 
+def test_an_upper_arm_crosses_only_in_front_of_the_trunk():
+    # trunk facing the camera (-z): the right arm's medial side is +x, behind is +z
+    X, J = _trunk_facing_the_camera()
+    shoulder = X[0, J["right_shoulder"]]
+
+    def elbow(d):
+        return shoulder + 0.28 * np.asarray(d, dtype=float)[None] / np.linalg.norm(d)
+
+    # raised a little (so the extension limit does not apply), across and behind: both
+    # components 1 / sqrt(2.04), 44.4 degrees -> 24.4 beyond the 20 allowed
+    beyond = np.arcsin(1 / np.sqrt(2.04)) - np.radians(20)
+    assert violation(J["right_elbow"], elbow([1.0, -0.2, 1.0]), X)[0] == pytest.approx(beyond, abs=1e-9)
+    # the same across in front of the chest (a hug) is allowed
+    assert violation(J["right_elbow"], elbow([1.0, 0.0, -1.0]), X)[0] == 0
+    # hanging, a little behind and across (a hand behind the back) is allowed
+    assert violation(J["right_elbow"], elbow([0.15, 1.0, 0.15]), X)[0] == 0
+    # the left arm is mirrored: its medial side is -x
+    left = X[0, J["left_shoulder"]] + 0.28 * np.array([[-1.0, -0.2, 1.0]]) / np.sqrt(2.04)
+    assert violation(J["left_elbow"], left, X)[0] == pytest.approx(beyond, abs=1e-9)
+    outward = X[0, J["left_shoulder"]] + 0.28 * np.array([[1.0, -0.2, 1.0]]) / np.sqrt(2.04)
+    assert violation(J["left_elbow"], outward, X)[0] == 0
+
+
 def test_brightness_cue():
     img = np.zeros((50, 50, 3), np.uint8)
     img[:, 25:] = 200

@@ -30,7 +30,10 @@ ankles        pelvis  knee bends backwards: hyperextension <= 10;
                       pelvis's left-right axis (a hinge; hip rotation
                       turns it by up to about 45)
 elbows        trunk   upper-arm extension (backwards) <= 75 unless the
-                      arm is raised above horizontal
+                      arm is raised above horizontal; across toward the
+                      other side only in front of the trunk (behind it,
+                      medial and backward components not both beyond
+                      sin 20: ``BEHIND_MEDIAL_DEG``)
 wrists        trunk   elbow flexion <= 160 (angle between the segments);
                       the hinge bends forwards about ``right``: the
                       other way by at most 15
@@ -155,7 +158,9 @@ def violation(joint: int, cand_cam: np.ndarray, joints_cam: np.ndarray) -> np.nd
         d = d_from(shoulder)
         sag = sagittal_angle(d, up, fwd)
         raised = _dot(d, up) > 0
-        return np.where(raised, 0.0, np.maximum(-75 * _DEG - sag, 0))
+        side = 1.0 if joint == J["right_elbow"] else -1.0
+        return (np.where(raised, 0.0, np.maximum(-75 * _DEG - sag, 0))
+                + _behind_medial_violation(side * _dot(d, right), _dot(d, fwd)))
     if joint in (J["right_wrist"], J["left_wrist"]):
         elbow = J["right_elbow"] if joint == J["right_wrist"] else J["left_elbow"]
         shoulder = J["right_shoulder"] if joint == J["right_wrist"] else J["left_shoulder"]
@@ -187,6 +192,35 @@ def violation(joint: int, cand_cam: np.ndarray, joints_cam: np.ndarray) -> np.nd
         flex = np.arcsin(np.clip(s, -1, 1))
         return np.maximum(-10 * _DEG - flex, 0) + _knee_hinge_violation(a, b, -p_right)
     return zero
+
+
+#: An upper arm crosses toward the other side only in front of the trunk (horizontal
+#: adduction); behind the frontal plane the back is in the way, and an arm reaches
+#: medially there only hanging, a little (a hand behind the back).  Its direction's
+#: medial and backward components (unit direction . -side x right and . -forward) may
+#: not both exceed sin(BEHIND_MEDIAL_DEG).  On the seven shared mocap clips both
+#: together reach at most 0.18 (10 degrees: a hanging arm swung back); a mirrored
+#: raised arm, pointing across and behind the chest, reaches 0.5 and more: the CMU mj walk
+#: (yaw 60, whole clip) ends raising its right arm sideways, nearly along the camera's
+#: ray, and holding it for 1.7 s; the choices took the mirror (across and behind), the
+#: unaries alike (the pose prior saturated for both), wrist off by 0.8 m.  Measured
+#: (benchmarks/reconstruct.py, whole clips, mean root-relative mm of the 8 cases,
+#: without / with): height only 2 px 54.0 / 52.2 (mj yaw 60 55.2 / 40.7), noise seed 1
+#: 52.4 / 50.8, 20 % missing 55.0 / 52.9, no camera 55.6 / 53.6, 10 deg down 64.0 / 62.9,
+#: 60 fps 61.5 / 60.8, 5 px 65.1 / 64.6; exact 2D 28.1, lengths given 2 px 41.5, 20 deg
+#: down 66.5, ASF/AMC 70.1 unchanged; the first 400 frames unchanged but 10 deg down
+#: 60.9 / 60.7; the Pose2Sim 2D reference lifted unchanged (82.5 / 108.4).
+BEHIND_MEDIAL_DEG = 20.0
+
+
+def _behind_medial_violation(lateral, forward):
+    """Radians by which upper-arm directions go both medially and behind the trunk.
+
+    lateral : (...) the unit direction's component along the arm's own side (right
+    for the right arm); forward : (...) along the trunk's forward axis.
+    """
+    m = np.minimum(-lateral, -forward)
+    return np.maximum(np.arcsin(np.clip(m, -1.0, 1.0)) - BEHIND_MEDIAL_DEG * _DEG, 0.0)
 
 
 def _knee_hinge_violation(thigh, shank, flex_axis):
