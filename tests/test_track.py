@@ -565,3 +565,17 @@ def test_template_album_keeps_new_looks_and_finds_a_lost_joint_by_them():
     from humanimation.track.appearance import ncc, patch
     b_patch = patch(look_b, center, 21)
     assert all(ncc(b_patch, q) < 0.5 for q in bank.album[0])      # look_b, the oldest, went first
+
+
+def test_ncc_is_one_for_an_affine_brightness_change_and_nan_for_a_flat_patch():
+    from humanimation.track.appearance import ncc
+    rng = np.random.default_rng(3)
+    a = rng.uniform(0, 255, (21, 21)).astype(np.float32)
+    assert ncc(a, 0.5 * a + 40) == pytest.approx(1.0, abs=1e-6)
+    assert ncc(a, 255 - a) == pytest.approx(-1.0, abs=1e-6)
+    b = rng.uniform(0, 255, (21, 21)).astype(np.float32)
+    centred_a, centred_b = a - a.mean(), b - b.mean()
+    expected = float(np.mean(centred_a * centred_b) / (centred_a.std() * centred_b.std()))
+    assert ncc(a, b) == pytest.approx(expected, abs=1e-6)
+    flat = np.full((21, 21), 100.0, np.float32) + rng.uniform(-1, 1, (21, 21)).astype(np.float32)  # std 0.58 < 2
+    assert np.isnan(ncc(a, flat)) and np.isnan(ncc(flat, a))

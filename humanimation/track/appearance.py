@@ -25,15 +25,22 @@ def patch(image: np.ndarray, uv: np.ndarray, size: int) -> np.ndarray:
 def ncc(a: np.ndarray, b: np.ndarray) -> float:
     """Zero-mean normalised cross-correlation of two equal-shape patches, in [-1, 1].
 
-    NaN when either patch is flat (std < :data:`FLAT_STD`).
+    NaN when either patch is flat (std < :data:`FLAT_STD`).  Computed from
+    the sums and dot products in float64 (one pass, no temporaries): the
+    tracker calls it some hundred times a frame on 21 x 21 patches, where
+    numpy's per-call overhead is most of the cost.
     """
-    a = a - a.mean()
-    b = b - b.mean()
-    na = float(np.sqrt(np.mean(a * a)))
-    nb = float(np.sqrt(np.mean(b * b)))
-    if na < FLAT_STD or nb < FLAT_STD:
+    a = a.ravel().astype(np.float64)
+    b = b.ravel().astype(np.float64)
+    n = a.size
+    sum_a, sum_b = a.sum(), b.sum()
+    var_a = a @ a - sum_a * sum_a / n   # n x the variance
+    var_b = b @ b - sum_b * sum_b / n
+    flat = FLAT_STD * FLAT_STD * n
+    if var_a < flat or var_b < flat:
         return float("nan")
-    return float(np.mean(a * b) / (na * nb))
+    r = float((a @ b - sum_a * sum_b / n) / np.sqrt(var_a * var_b))
+    return min(max(r, -1.0), 1.0)
 
 
 def search(image: np.ndarray, template: np.ndarray, center_uv: np.ndarray, radius: int) -> tuple[np.ndarray, float]:
@@ -67,7 +74,7 @@ def _parabola(left: float, mid: float, right: float) -> float:
     denom = left - 2 * mid + right
     if denom >= 0:
         return 0.0
-    return float(np.clip(0.5 * (left - right) / denom, -0.5, 0.5))
+    return min(max(0.5 * float(left - right) / float(denom), -0.5), 0.5)
 
 
 class TemplateBank:
