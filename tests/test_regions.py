@@ -148,3 +148,28 @@ def test_a_lost_joint_is_carried_by_its_band_only_while_the_band_looks_the_same(
     assert not tp._band_unchanged(b, covered, band)
     flat = np.full_like(frames[1], 128)
     assert not tp._band_unchanged(b, flat, band)
+
+
+def test_a_limb_joint_slid_up_its_limb_is_pushed_back_out_to_the_shortest_limb():
+    from humanimation.track.passes import PassSettings, TrackingPass
+    frames, uv0, shift = _torso_scene()
+    le, ls, lw = (JOINT_INDEX[n] for n in ("left_elbow", "left_shoulder", "left_wrist"))
+    key_len = np.linalg.norm(uv0[le] - uv0[ls])
+    for settings, expected in ((PassSettings(), 0.85 * key_len), (PassSettings(min_limb_frac=0), 0.3 * key_len)):
+        tp = TrackingPass(settings)
+        tp.start(frames[0], uv0)
+        direction = (uv0[le] - uv0[ls]) / key_len
+        tp.uv[le] = uv0[ls] + 0.3 * key_len * direction   # the elbow slid 70 % of the way up the arm
+        tp.uv[lw] = uv0[lw]
+        tp._keep_limbs_long()
+        assert np.linalg.norm(tp.uv[le] - uv0[ls]) == pytest.approx(expected, rel=1e-6)
+        assert np.allclose((tp.uv[le] - uv0[ls]) / np.linalg.norm(tp.uv[le] - uv0[ls]), direction)
+        assert np.allclose(tp.uv[lw], uv0[lw])             # the forearm is long enough: left alone
+    # A frame tracked with the parts on ends with no limb shorter than that.
+    tp = TrackingPass(PassSettings())
+    tp.start(frames[0], uv0)
+    tp.step(frames[1])
+    from humanimation.skeleton import LIMB_BONES
+    for upper, lower in LIMB_BONES:
+        if np.all(np.isfinite(tp.uv[[upper, lower]])):
+            assert np.linalg.norm(tp.uv[lower] - tp.uv[upper]) >= 0.85 * np.linalg.norm(uv0[lower] - uv0[upper]) - 1e-6

@@ -83,6 +83,13 @@ class PassSettings:
         background (used when the pass has a background model)
     regions : how the torso and the limb bones are followed as regions
         (:mod:`.regions`)
+    min_limb_frac : a limb bone (upper arm, forearm, thigh, shank) is never
+        shorter in the image than this fraction of its length at the last
+        keyframe: a lower joint that came nearer is pushed back out along the
+        bone.  On a uniform limb (a sleeve, a body suit, bare skin) the joint's
+        window slides along the limb, where neither flow nor appearance can tell
+        (the aperture problem); true foreshortening below it is rarer.  Only
+        when the points are a body (``regions.enabled``); 0: off
     """
 
     flow: FlowSettings = field(default_factory=FlowSettings)
@@ -103,6 +110,7 @@ class PassSettings:
     album_novelty: float = 0.9
     background: BackgroundSettings = field(default_factory=BackgroundSettings)
     regions: RegionSettings = field(default_factory=RegionSettings)
+    min_limb_frac: float = 0.85
 
 
 class TrackingPass:
@@ -293,7 +301,23 @@ class TrackingPass:
         # 6. The parts the joints belong to: torso and limb bones followed as regions.
         if s.regions.enabled:
             self._follow_parts(img_prev, img, uv_prev, was_alive)
+            self._keep_limbs_long()
         return self.output(), conf, status
+
+    def _keep_limbs_long(self) -> None:
+        """Push each limb bone's lower joint out to ``min_limb_frac`` x the bone's keyframe
+        length from its upper joint, along the bone, where it came nearer (parents first)."""
+        frac = self.s.min_limb_frac
+        if frac <= 0:
+            return
+        for upper, lower in LIMB_BONES:
+            if self.hidden[lower] or not np.all(np.isfinite(self.uv[[upper, lower]])):
+                continue
+            shortest = frac * self.key_lengths[_BONE_OF[lower]]
+            d = self.uv[lower] - self.uv[upper]
+            n = float(np.hypot(*d))
+            if np.isfinite(shortest) and 0 < n < shortest:
+                self.uv[lower] = self.uv[upper] + d * (shortest / n)
 
     def _move_with_part(self, j: int, predicted_uv: np.ndarray, snap_px: float) -> None:
         """Joint ``j`` where its part's motion puts it: a seen joint only if it
