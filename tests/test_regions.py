@@ -165,6 +165,14 @@ def test_a_limb_joint_slid_up_its_limb_is_pushed_back_out_to_the_shortest_limb()
         assert np.linalg.norm(tp.uv[le] - uv0[ls]) == pytest.approx(expected, rel=1e-6)
         assert np.allclose((tp.uv[le] - uv0[ls]) / np.linalg.norm(tp.uv[le] - uv0[ls]), direction)
         assert np.allclose(tp.uv[lw], uv0[lw])             # the forearm is long enough: left alone
+    # The body farther from the camera (its torso half as tall in the image): the limbs may be half as long.
+    tp = TrackingPass(PassSettings())
+    tp.start(frames[0], uv0)
+    tp.uv = uv0[ls] + 0.5 * (uv0 - uv0[ls])
+    for slid_to, expected in ((0.45, 0.45), (0.3, 0.425)):
+        tp.uv[le] = uv0[ls] + slid_to * key_len * direction
+        tp._keep_limbs_long()
+        assert np.linalg.norm(tp.uv[le] - uv0[ls]) == pytest.approx(expected * key_len, rel=1e-6)
     # A frame tracked with the parts on ends with no limb shorter than that.
     tp = TrackingPass(PassSettings())
     tp.start(frames[0], uv0)

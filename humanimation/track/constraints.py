@@ -18,7 +18,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..skeleton import NUM_JOINTS, PARENTS
+from ..skeleton import JOINT_INDEX, NUM_JOINTS, PARENTS
 
 #: Tree bones (parent, child), as index arrays.
 _BONE_P = np.array([PARENTS[j] for j in range(NUM_JOINTS) if PARENTS[j] >= 0])
@@ -37,6 +37,16 @@ class SkeletonLimits:
 def bone_lengths(uv: np.ndarray) -> np.ndarray:
     """Lengths of the 15 tree bones: uv shape (16, 2) pixels -> shape (15,) pixels (NaN if an end is NaN)."""
     return np.linalg.norm(uv[_BONE_C] - uv[_BONE_P], axis=1)
+
+
+_SHOULDERS = [JOINT_INDEX["right_shoulder"], JOINT_INDEX["left_shoulder"]]
+_HIPS = [JOINT_INDEX["right_hip"], JOINT_INDEX["left_hip"]]
+
+
+def torso_height_px(uv: np.ndarray) -> float:
+    """Distance from the shoulders' midpoint to the hips' midpoint of uv (16, 2), pixels (NaN if one
+    is missing): the image scale of an upright body, which turning about the vertical leaves alone."""
+    return float(np.linalg.norm(uv[_SHOULDERS].mean(axis=0) - uv[_HIPS].mean(axis=0)))
 
 
 def body_size_px(uv: np.ndarray) -> float:

@@ -17,7 +17,7 @@ import numpy as np
 from ..skeleton import LIMB_BONES, NUM_JOINTS, PARENTS
 from .appearance import TemplateBank, ncc, search
 from .background import BackgroundSettings, background_scores, on_background
-from .constraints import SkeletonLimits, body_size_px, bone_lengths, check_step
+from .constraints import SkeletonLimits, body_size_px, bone_lengths, check_step, torso_height_px
 from .flow import FlowSettings, lk_forward_backward
 from . import regions
 from .regions import RegionSettings
@@ -130,6 +130,8 @@ class TrackingPass:
         self.vel = np.zeros((NUM_JOINTS, 2))
         self.templates = TemplateBank(NUM_JOINTS, settings.patch_px, settings.album_size, settings.album_novelty)
         self.key_lengths = np.full(len(bone_lengths(self.uv)), np.nan)
+        #: the torso's image height at the last keyframe (:func:`~.constraints.torso_height_px`)
+        self.key_torso_px = float("nan")
         self.body_px = 0.0
         self.img = None
         self.lost_frames = np.zeros(NUM_JOINTS, int)
@@ -176,6 +178,9 @@ class TrackingPass:
             fresh = np.isfinite(lengths)
             self.key_lengths[fresh] = lengths[fresh]
             self.body_px = max(self.body_px, body_size_px(self.uv))
+            torso = torso_height_px(self.uv)
+            if np.isfinite(torso):
+                self.key_torso_px = torso
 
     def output(self) -> np.ndarray:
         """Current positions, shape (16, 2): seen or predicted; NaN where missing."""
@@ -306,14 +311,19 @@ class TrackingPass:
 
     def _keep_limbs_long(self) -> None:
         """Push each limb bone's lower joint out to ``min_limb_frac`` x the bone's keyframe
-        length from its upper joint, along the bone, where it came nearer (parents first)."""
+        length from its upper joint, along the bone, where it came nearer (parents first).
+        The keyframe lengths are scaled by the torso's image height now against at the keyframe
+        (a body walking away from the camera shrinks in the image), never up: a torso that
+        looks longer than at the keyframe leaves them."""
         frac = self.s.min_limb_frac
         if frac <= 0:
             return
+        scale = torso_height_px(self.uv) / self.key_torso_px
+        scale = min(scale, 1.0) if np.isfinite(scale) else 1.0
         for upper, lower in LIMB_BONES:
             if self.hidden[lower] or not np.all(np.isfinite(self.uv[[upper, lower]])):
                 continue
-            shortest = frac * self.key_lengths[_BONE_OF[lower]]
+            shortest = frac * scale * self.key_lengths[_BONE_OF[lower]]
             d = self.uv[lower] - self.uv[upper]
             n = float(np.hypot(*d))
             if np.isfinite(shortest) and 0 < n < shortest:

@@ -31,7 +31,7 @@ from ..io.jsonio import write_json_atomic
 from ..io.tracks import Tracks
 from ..skeleton import NUM_JOINTS
 from .background import median_background, sample_indices
-from .constraints import body_size_px, bone_lengths
+from .constraints import body_size_px, bone_lengths, torso_height_px
 from .passes import LOST_CODES, STATUS, STATUS_NAMES, PassSettings, TrackingPass
 
 #: Frames taller or wider than this are downscaled for flow (by a power of two).
@@ -244,6 +244,8 @@ def _backward(segment, seg_start, uvk_w, uv, conf, status, opts: TrackOptions, s
     bw.start(segment[-1], np.where(np.isfinite(uvk_w), uvk_w, np.nan))
     full = bone_lengths(start)
     bw.key_lengths = np.where(np.isfinite(full), full, bw.key_lengths)
+    if np.isfinite(torso_height_px(start)):
+        bw.key_torso_px = torso_height_px(start)
     bw.body_px = max(bw.body_px, body_size_px(start))
     agree_w = opts.agree_px * scale
     span = t_end - seg_start
