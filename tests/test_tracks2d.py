@@ -265,3 +265,28 @@ def test_true_runs_are_start_stop_pairs():
 
     assert true_runs(np.array([1, 1, 0, 1, 0, 0, 1], bool)) == [(0, 2), (3, 4), (6, 7)]
     assert true_runs(np.zeros(3, bool)) == [] and true_runs(np.ones(3, bool)) == [(0, 3)]
+
+
+def test_a_long_gap_is_filled_with_the_parent_and_a_short_one_linearly():
+    from humanimation.refine.tracks2d import interpolate_gaps_with_parents
+    from humanimation.skeleton import JOINT_INDEX, NUM_JOINTS
+    n = 60
+    t = np.arange(n)
+    # the whole body sways (not linear in time); the right wrist keeps its offset from the elbow
+    sway = np.stack([40 * np.sin(t / 6.0), 10 * np.cos(t / 9.0)], axis=-1)
+    rest = np.random.default_rng(0).uniform(100, 500, (NUM_JOINTS, 2))
+    uv = rest[None] + sway[:, None]
+    truth = uv.copy()
+    wrist, knee = JOINT_INDEX["right_wrist"], JOINT_INDEX["left_knee"]
+    uv[10:40, wrist] = np.nan          # 30 frames: long
+    uv[20:22, knee] = np.nan           # 2 frames: short
+    uv[50:, wrist] = np.nan            # to the end: the offset is held
+    filled, mask = interpolate_gaps_with_parents(uv, min_gap=5)
+    assert mask[10:40, wrist].all() and mask[20:22, knee].all() and mask.sum() == 30 + 2 + 10
+    assert np.allclose(filled[10:40, wrist], truth[10:40, wrist])
+    assert np.allclose(filled[50:, wrist], truth[50:, wrist])
+    linear = uv[19, knee] + (uv[22, knee] - uv[19, knee]) * np.array([[1 / 3], [2 / 3]])
+    assert np.allclose(filled[20:22, knee], linear)          # short: linear in the image
+    assert not np.allclose(linear, truth[20:22, knee])       # (which is not the truth here)
+    plain, _ = tracks2d.interpolate_gaps(uv)
+    assert np.abs(plain[10:40, wrist] - truth[10:40, wrist]).max() > 20   # linear alone misses the sway

@@ -13,7 +13,8 @@ from .butterworth import butterworth_lowpass
 from .floor import planted_mask
 from .proportions import key_triangle_depth_m, lengths_from_projections
 from .sequence import HEIGHT_CHAIN, KNOWN_LENGTH_SIGMA, LENGTH_PRIOR_SIGMA, chain_length_m, refine_sequence
-from .tracks2d import (estimate_noise_px, find_glitches, find_swaps, interpolate_gaps, noise_floor_px,
+from .tracks2d import (RELATIVE_GAP_S, estimate_noise_px, find_glitches, find_swaps, interpolate_gaps,
+                       interpolate_gaps_with_parents, noise_floor_px,
                        short_gaps, torso_px)
 
 #: A planted ankle's stance is read through gaps in its track up to this long (seconds):
@@ -254,7 +255,7 @@ def lift_sequence(uv: np.ndarray, camera: Camera, skeleton_prior: Skeleton, *, f
         confidence = None if confidence is None else swaps.apply(confidence)
     if sigma_px is None:
         sigma_px = max(SIGMA_FACTOR * noise_px, MIN_SIGMA_PX)
-    uv_filled, inferred = interpolate_gaps(uv)
+    uv_filled, inferred = interpolate_gaps_with_parents(uv, max(1, int(round(RELATIVE_GAP_S * fps))))
     # Choices are made on low-passed tracks when the tracks are noisy: the key
     # triangle's pose is ill-conditioned (METHOD.md), and a few pixels of noise
     # flip it; the refinement below fits the raw tracks.

@@ -104,6 +104,51 @@ def interpolate_gaps(a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return out, bad
 
 
+#: A point missing for longer than this (seconds) is filled relative to its parent
+#: (:func:`interpolate_gaps_with_parents`); shorter gaps linearly in the image, which
+#: averages the point's own neighbours instead of adding its parent's noise.  Measured
+#: (benchmarks/reconstruct.py --height-only --noise 2, mean root-relative mm of the 8
+#: cases): 20 % of the points missing at random 52.9 with 0.1 s, 55.3 with every gap
+#: filled relative to the parent (docs/methods.md, session 16).
+RELATIVE_GAP_S = 0.1
+
+
+def interpolate_gaps_with_parents(uv: np.ndarray, min_gap: int = 1) -> tuple[np.ndarray, np.ndarray]:
+    """Fill missing points of tracks ``uv`` (N, 16, 2) pixels, long gaps relative to the parent.
+
+    Every gap is first filled linearly (:func:`interpolate_gaps`).  Then, parents first,
+    each joint's gaps of ``min_gap`` frames or more take the parent's (filled) point plus
+    the joint's own image offset from its parent, interpolated linearly over the gap (held
+    at the seen end where the gap runs to the first or last frame): a hand unseen for a
+    second moves on with its arm instead of waiting where it was last seen.  The root, and
+    a joint never seen together with its parent, keep the linear fill.
+
+    Returns the filled tracks and the (N, 16) mask of filled entries.
+    """
+    uv = np.asarray(uv, dtype=float)
+    out, bad = interpolate_gaps(uv)
+    order = [j for j in range(len(PARENTS)) if PARENTS[j] < 0]
+    for j in order:
+        order.extend(c for c in range(len(PARENTS)) if PARENTS[c] == j)
+    for j in order:
+        p = PARENTS[j]
+        if p < 0:
+            continue
+        long_gap = np.zeros(len(uv), bool)
+        for a, b in true_runs(bad[:, j]):
+            if b - a >= min_gap:
+                long_gap[a:b] = True
+        parent_placed = np.isfinite(out[:, p]).all(axis=-1)
+        both = ~bad[:, j] & parent_placed
+        if not long_gap.any() or not both.any():
+            continue
+        offset = np.where(both[:, None], uv[:, j] - out[:, p], np.nan)
+        offset, _ = interpolate_gaps(offset[:, None, :])
+        fill = long_gap & parent_placed
+        out[fill, j] = out[fill, p] + offset[fill, 0]
+    return out, bad
+
+
 #: The least 2D error a point of real tracks has, per coordinate, in torso lengths
 #: (:func:`torso_px`).  The second difference (:func:`estimate_noise_px`) sees only
 #: the white part of a track's error: a tracker's drift, a detector's pose-dependent
