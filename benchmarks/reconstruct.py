@@ -23,6 +23,9 @@ was measured on them -- a check that a change is not tuned to the four BVH clips
 the issues' targets are set on); ``--clips all`` on all seven.
 ``--every K`` keeps every K-th of those frames (the mocap is 120 frames a second: ``--every 4``
 is a 30 fps video of the same seconds; with ``--max-frames 400``, 100 frames).
+``--occlude S`` hides four limb stretches of S seconds per case (a tracker's long losses:
+right elbow and wrist, left wrist, right ankle, left knee and ankle, each from a random
+frame) and prints the hidden joint-frames' mean root-relative error too (``hidden``).
 
 Not a test: numbers are for the issue notes.
 """
@@ -30,6 +33,7 @@ Not a test: numbers are for the issue notes.
 from __future__ import annotations
 
 import argparse
+from dataclasses import replace
 import sys
 import time
 from pathlib import Path
@@ -43,7 +47,7 @@ from humanimation.metrics import (mpjpe_mm, procrustes_mpjpe_mm, root_relative_m
                                   wrong_side_fraction)
 from humanimation.mocap.synthetic import load_mapped_clip, shared_clip_paths, shared_data_dir, synthesize  # noqa: E402
 from humanimation.reconstruct import reconstruct  # noqa: E402
-from humanimation.skeleton import KEY_JOINTS  # noqa: E402
+from humanimation.skeleton import JOINT_INDEX, KEY_JOINTS  # noqa: E402
 
 
 def key_wrong_fraction(pred, true, tol_deg=30.0) -> float:
@@ -56,6 +60,34 @@ def key_wrong_fraction(pred, true, tol_deg=30.0) -> float:
         return n / np.linalg.norm(n, axis=-1, keepdims=True)
     cos = np.einsum("ni,ni->n", normal(pred), normal(true))
     return float(np.mean(~(cos > np.cos(np.radians(tol_deg)))))
+
+
+OCCLUDED_GROUPS = (("right_elbow", "right_wrist"), ("left_wrist",), ("right_ankle",), ("left_knee", "left_ankle"))
+
+
+def occlude_limbs(case, seconds: float, rng: np.random.Generator):
+    """The case with each of OCCLUDED_GROUPS missing for ``seconds`` from a random frame; and
+    the (N, 16) bool mask of the hidden joint-frames."""
+    uv = case.tracks.uv.copy()
+    n = len(uv)
+    length = max(1, int(round(seconds * case.tracks.fps)))
+    hidden = np.zeros(uv.shape[:2], bool)
+    for names in OCCLUDED_GROUPS:
+        start = int(rng.integers(0, max(1, n - length)))
+        for name in names:
+            hidden[start:start + length, JOINT_INDEX[name]] = True
+    uv[hidden] = np.nan
+    conf = None if case.tracks.confidence is None else np.where(hidden, 0.0, case.tracks.confidence)
+    return replace(case, tracks=replace(case.tracks, uv=uv, confidence=conf)), hidden
+
+
+def hidden_error_mm(P, T, hidden) -> float:
+    """Mean root-relative (mid-hip) error, mm, over the joint-frames of ``hidden`` (N, 16); NaN if none."""
+    if not hidden.any():
+        return float("nan")
+    hips = [JOINT_INDEX["right_hip"], JOINT_INDEX["left_hip"]]
+    rel = lambda X: X - X[:, hips].mean(axis=1, keepdims=True)
+    return float(np.nanmean(np.linalg.norm(rel(P) - rel(T), axis=-1)[hidden]) * 1000)
 
 
 def main(argv=None):
@@ -86,6 +118,10 @@ def main(argv=None):
                     help="keep every K-th frame (after --max-frames): the same seconds at 1/K of the frame rate")
     ap.add_argument("--clips", choices=("bvh", "asfamc", "all"), default="bvh",
                     help="the four shared BVH clips (default: the issues' targets), the three ASF/AMC ones, or all")
+    ap.add_argument("--occlude", type=float, default=0.0,
+                    help="seconds: per case, four limb stretches hidden that long (right elbow and wrist, left "
+                         "wrist, right ankle, left knee and ankle), each from a random frame (--seed): a "
+                         "tracker's long losses; the errors of the hidden joint-frames are printed too")
     ap.add_argument("--known-noise", action="store_true",
                     help="tell the sequence method the 2D noise added (--noise) instead of letting it "
                          "estimate it (the estimate never goes below 2 %% of the torso: exact 2D is taken as 1.4 px)")
@@ -99,7 +135,7 @@ def main(argv=None):
     if args.clips in ("asfamc", "all"):
         paths += sorted((shared_data_dir() / "mocap" / "asfamc").glob("*.amc"))
     print(f"{'clip':<32} {'yaw':>4} {'noise':>5} {'method':<8} {'MPJPE':>7} {'rootrel':>7} {'PA':>6} "
-          f"{'keywrong':>8} {'side':>6} {'fps':>8} {'side10':>6}")
+          f"{'keywrong':>8} {'side':>6} {'fps':>8} {'side10':>6}" + (f" {'hidden':>7}" if args.occlude > 0 else ""))
     rows = []
     for path in paths:
         frames = slice(0, args.max_frames) if args.max_frames else None
@@ -114,6 +150,9 @@ def main(argv=None):
                 case = synthesize(joints_world, fps, yaw_deg=yaw, pitch_deg=args.pitch, noise_px=noise,
                                   missing_frac=args.missing, glitch_frac=args.glitches,
                                   swap_frac=args.swaps, rng=args.seed)
+                hidden = np.zeros(case.joints_cam.shape[:2], bool)
+                if args.occlude > 0:
+                    case, hidden = occlude_limbs(case, args.occlude, np.random.default_rng(args.seed))
                 height = None
                 if args.height_only and args.height_from == "rest":
                     height = mapped.standing_height_m
@@ -135,17 +174,19 @@ def main(argv=None):
                     T = case.joints_cam
                     r = (path.stem, yaw, noise, m, mpjpe_mm(P, T), root_relative_mpjpe_mm(P, T),
                          procrustes_mpjpe_mm(P, T), key_wrong_fraction(P, T), wrong_side_fraction(P, T),
-                         len(P) / dt, wrong_side_fraction(P, T, min_dz_m=0.10))
+                         len(P) / dt, wrong_side_fraction(P, T, min_dz_m=0.10), hidden_error_mm(P, T, hidden))
                     rows.append(r)
                     print(f"{r[0]:<32} {r[1]:>4.0f} {r[2]:>5.1f} {r[3]:<8} {r[4]:>7.1f} {r[5]:>7.1f} {r[6]:>6.1f} "
-                          f"{r[7]:>8.3f} {r[8]:>6.3f} {r[9]:>8.0f} {r[10]:>6.3f}", flush=True)
+                          f"{r[7]:>8.3f} {r[8]:>6.3f} {r[9]:>8.0f} {r[10]:>6.3f}"
+                          + (f" {r[11]:>7.1f}" if args.occlude > 0 else ""), flush=True)
     print("\nmean over cases:")
     for m in methods:
         sel = [r for r in rows if r[3] == m]
         print(f"  {m:<8} MPJPE {np.mean([r[4] for r in sel]):.1f}  rootrel {np.mean([r[5] for r in sel]):.1f}  "
               f"PA {np.mean([r[6] for r in sel]):.1f}  worst rootrel {np.max([r[5] for r in sel]):.1f}  "
               f"keywrong {np.mean([r[7] for r in sel]):.3f}  side {np.mean([r[8] for r in sel]):.3f}  "
-              f"side10 {np.mean([r[10] for r in sel]):.3f}  fps(min) {np.min([r[9] for r in sel]):.0f}")
+              f"side10 {np.mean([r[10] for r in sel]):.3f}  fps(min) {np.min([r[9] for r in sel]):.0f}"
+              + (f"  hidden {np.nanmean([r[11] for r in sel]):.1f}" if args.occlude > 0 else ""))
 
 
 if __name__ == "__main__":
