@@ -42,6 +42,17 @@ PARENTS: tuple[int, ...] = tuple(
 )
 ROOT = JOINT_INDEX["chest"]
 
+
+def _root_first() -> tuple[int, ...]:
+    order = [ROOT]
+    for j in order:
+        order.extend(c for c in range(NUM_JOINTS) if PARENTS[c] == j)
+    return tuple(order)
+
+
+#: Every joint, each after its parent: the root, its children, theirs (breadth first).
+ROOT_FIRST: tuple[int, ...] = _root_first()
+
 #: The key triangle (paper sec. 3.1): right shoulder, left shoulder, chest.
 KEY_JOINTS: tuple[int, int, int] = (
     JOINT_INDEX["right_shoulder"], JOINT_INDEX["left_shoulder"], JOINT_INDEX["chest"],

@@ -56,7 +56,7 @@ import numpy as np
 from scipy.ndimage import median_filter
 
 from ..lift.viterbi import viterbi2
-from ..skeleton import JOINT_INDEX, JOINT_NAMES, KEY_JOINTS, MIRROR_PAIRS, MIRROR_PARTS, PARENTS
+from ..skeleton import JOINT_INDEX, JOINT_NAMES, KEY_JOINTS, MIRROR_PAIRS, MIRROR_PARTS, PARENTS, ROOT_FIRST
 from .runs import true_runs
 
 #: Longest glitch found, seconds (the running median's half-window): about one
@@ -127,13 +127,8 @@ def interpolate_gaps_with_parents(uv: np.ndarray, min_gap: int = 1) -> tuple[np.
     """
     uv = np.asarray(uv, dtype=float)
     out, bad = interpolate_gaps(uv)
-    order = [j for j in range(len(PARENTS)) if PARENTS[j] < 0]
-    for j in order:
-        order.extend(c for c in range(len(PARENTS)) if PARENTS[c] == j)
-    for j in order:
+    for j in ROOT_FIRST[1:]:
         p = PARENTS[j]
-        if p < 0:
-            continue
         long_gap = np.zeros(len(uv), bool)
         for a, b in true_runs(bad[:, j]):
             if b - a >= min_gap:

@@ -14,7 +14,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..skeleton import LIMB_BONES, NUM_JOINTS, PARENTS
+from ..skeleton import LIMB_BONES, NUM_JOINTS, PARENTS, ROOT_FIRST
 from .appearance import TemplateBank, ncc, search
 from .background import BackgroundSettings, background_scores, on_background
 from .constraints import SkeletonLimits, body_size_px, bone_lengths, check_step, torso_height_px
@@ -43,18 +43,8 @@ LOST_CODES = frozenset(i for i, n in enumerate(STATUS_NAMES) if n.startswith("lo
 _CHILDREN = [[c for c in range(NUM_JOINTS) if PARENTS[c] == j] for j in range(NUM_JOINTS)]
 
 
-def _root_first() -> tuple[int, ...]:
-    order = [j for j in range(NUM_JOINTS) if PARENTS[j] < 0]
-    for j in order:
-        order.extend(_CHILDREN[j])
-    return tuple(order)
-
-
-#: Joints ordered so that a parent comes before its children.
-_ROOT_FIRST = _root_first()
 #: Index into :func:`~.constraints.bone_lengths` of the bone ending at each joint (-1 at the root).
 _BONE_OF = np.cumsum([PARENTS[j] >= 0 for j in range(NUM_JOINTS)]) - 1
-
 
 
 @dataclass(frozen=True)
@@ -270,7 +260,7 @@ class TrackingPass:
         #    they are searched for (not when occluded this frame: the occluder
         #    is in the way).
         lost = ~alive & ~self.hidden & np.isfinite(self.uv[:, 0])
-        for j in _ROOT_FIRST:
+        for j in ROOT_FIRST:
             if not lost[j]:
                 continue
             par = PARENTS[j]

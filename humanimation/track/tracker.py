@@ -244,8 +244,9 @@ def _backward(segment, seg_start, uvk_w, uv, conf, status, opts: TrackOptions, s
     bw.start(segment[-1], np.where(np.isfinite(uvk_w), uvk_w, np.nan))
     full = bone_lengths(start)
     bw.key_lengths = np.where(np.isfinite(full), full, bw.key_lengths)
-    if np.isfinite(torso_height_px(start)):
-        bw.key_torso_px = torso_height_px(start)
+    torso = torso_height_px(start)
+    if np.isfinite(torso):
+        bw.key_torso_px = torso
     bw.body_px = max(bw.body_px, body_size_px(start))
     agree_w = opts.agree_px * scale
     span = t_end - seg_start
