@@ -210,13 +210,20 @@ class TrackingPass:
 
         # 1. Lucas-Kanade, forward and back, for seen joints and for lost ones
         #    (followed tentatively from where their neighbours put them: they may come back).
+        #    The parts' corners (step 6) go in the same Lucas-Kanade call: one pair of pyramids.
         cand = np.flatnonzero(np.isfinite(uv_prev[:, 0]) & ~self.hidden)
+        polygons = self._part_polygons(uv_prev, was_alive) if s.regions.enabled else []
+        corners = regions.parts_corners(img_prev, polygons, s.regions, self.background_model)
+        part_p0 = np.concatenate([uv_prev[cand]] + [c for c in corners if c is not None])
         uv_new = uv_prev.copy()
         fb = np.full(NUM_JOINTS, np.inf)
         score = np.full(NUM_JOINTS, np.nan)
-        if cand.size:
-            guess = uv_prev[cand] + s.velocity_damping * self.vel[cand]
-            p1, fb_c, ok = lk_forward_backward(self.img, img, uv_prev[cand], guess, s.flow)
+        part_p1, part_fb = np.zeros((0, 2)), np.zeros(0)
+        if len(part_p0):
+            guess = np.concatenate([uv_prev[cand] + s.velocity_damping * self.vel[cand], part_p0[cand.size:]])
+            p1, fb_c, ok = lk_forward_backward(img_prev, img, part_p0, guess, s.flow)
+            part_p1, part_fb = p1[cand.size:], fb_c[cand.size:]
+            p1, fb_c, ok = p1[:cand.size], fb_c[:cand.size], ok[:cand.size]
             uv_new[cand], fb[cand] = p1, fb_c
             for k, j in enumerate(cand):
                 if not ok[k] or fb_c[k] > s.fb_max_px:
@@ -295,7 +302,8 @@ class TrackingPass:
 
         # 6. The parts the joints belong to: torso and limb bones followed as regions.
         if s.regions.enabled:
-            self._follow_parts(img_prev, img, uv_prev, was_alive)
+            self._follow_parts(img_prev, img, uv_prev, was_alive, polygons,
+                               regions.fit_parts(corners, part_p1, part_fb, s.regions))
             self._keep_limbs_long()
         return self.output(), conf, status
 
@@ -327,8 +335,8 @@ class TrackingPass:
         if not self.alive[j] or np.hypot(*(self.uv[j] - predicted_uv)) > snap_px:
             self.uv[j] = predicted_uv
 
-    def _follow_parts(self, img_prev: np.ndarray, img: np.ndarray, uv_prev: np.ndarray, was_seen: np.ndarray) -> None:
-        """Move the joints with the torso and limb bones (:mod:`.regions`), parents first.
+    def _part_polygons(self, uv_prev: np.ndarray, was_seen: np.ndarray) -> list:
+        """The parts in the previous frame: the torso's polygon, then each limb bone's band (or None).
 
         ``uv_prev`` (16, 2) working px: the joints in the previous frame, seen or predicted;
         ``was_seen`` (16,) bool: which were seen (a limb band needs its upper joint seen)."""
@@ -337,7 +345,16 @@ class TrackingPass:
         for upper, lower in LIMB_BONES:
             ends = r.limbs and was_seen[upper] and np.all(np.isfinite(uv_prev[[upper, lower]]))
             polygons.append(regions.limb_band(uv_prev[upper], uv_prev[lower], r) if ends else None)
-        torso, *limbs = regions.part_motions(img_prev, img, polygons, r, self.s.flow, self.background_model)
+        return polygons
+
+    def _follow_parts(self, img_prev: np.ndarray, img: np.ndarray, uv_prev: np.ndarray, was_seen: np.ndarray,
+                      polygons: list, motions: list) -> None:
+        """Move the joints with the torso and limb bones (:mod:`.regions`), parents first.
+
+        ``polygons`` : :meth:`_part_polygons` of ``uv_prev`` and ``was_seen``; ``motions`` :
+        each part's similarity from ``img_prev`` to ``img`` (:func:`.regions.fit_parts`)."""
+        r = self.s.regions
+        torso, *limbs = motions
         members = [j for j in regions.TORSO_MEMBERS if np.all(np.isfinite(uv_prev[j]))]
         if torso is not None and self._coherent(torso, uv_prev, members):
             for j in members:

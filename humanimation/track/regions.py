@@ -180,6 +180,29 @@ def fit_similarity(p0: np.ndarray, p1: np.ndarray, fb_px: np.ndarray, s: RegionS
     return A
 
 
+def parts_corners(img_prev: np.ndarray, polygons: list, s: RegionSettings,
+                  background: np.ndarray | None = None) -> list:
+    """:func:`part_corners` of each polygon (None for a None polygon): a list of (M, 2) or None."""
+    return [None if poly is None else part_corners(img_prev, poly, s, background) for poly in polygons]
+
+
+def fit_parts(corners: list, p1: np.ndarray, fb_px: np.ndarray, s: RegionSettings) -> list:
+    """Each part's similarity (:func:`fit_similarity`) from its corners' tracks.
+
+    ``corners`` : :func:`parts_corners`; ``p1`` (M, 2), ``fb_px`` (M,): where the corners
+    that are not None, concatenated in order, went, and their forward-backward errors.
+    """
+    out, k = [], 0
+    for c in corners:
+        if c is None:
+            out.append(None)
+            continue
+        sl = slice(k, k + len(c))
+        out.append(fit_similarity(c, p1[sl], fb_px[sl], s))
+        k += len(c)
+    return out
+
+
 def part_motions(img_prev: np.ndarray, img_next: np.ndarray, polygons: list, s: RegionSettings,
                  flow: FlowSettings, background: np.ndarray | None = None) -> list:
     """The motion of each part from one frame to the next.
@@ -188,23 +211,16 @@ def part_motions(img_prev: np.ndarray, img_next: np.ndarray, polygons: list, s: 
     ``background`` : the static background model, (H, W) uint8 working scale, or None:
     corners that look like it are not used (``foreground_min_diff``).
     Returns one (2, 3) similarity or None per polygon (:func:`fit_similarity`).
-    All parts' corners are tracked in one forward-backward call (one pair of pyramids).
+    All parts' corners are tracked in one forward-backward call (one pair of pyramids;
+    the tracker adds its joints to that call too).
     """
-    corners = [None if poly is None else part_corners(img_prev, poly, s, background) for poly in polygons]
+    corners = parts_corners(img_prev, polygons, s, background)
     found = [c for c in corners if c is not None]
     if not found:
         return [None] * len(polygons)
     p0 = np.concatenate(found)
     p1, fb, _ = lk_forward_backward(img_prev, img_next, p0, p0, flow)
-    out, k = [], 0
-    for c in corners:
-        if c is None:
-            out.append(None)
-            continue
-        sl = slice(k, k + len(c))
-        out.append(fit_similarity(p0[sl], p1[sl], fb[sl], s))
-        k += len(c)
-    return out
+    return fit_parts(corners, p1, fb, s)
 
 
 #: Size (along, across) in pixels of a band's canonical patch (:func:`band_patch`).
