@@ -81,15 +81,6 @@ def occlude_limbs(case, seconds: float, rng: np.random.Generator):
     return replace(case, tracks=replace(case.tracks, uv=uv, confidence=conf)), hidden
 
 
-def hidden_error_mm(P, T, hidden) -> float:
-    """Mean root-relative (mid-hip) error, mm, over the joint-frames of ``hidden`` (N, 16); NaN if none."""
-    if not hidden.any():
-        return float("nan")
-    hips = [JOINT_INDEX["right_hip"], JOINT_INDEX["left_hip"]]
-    rel = lambda X: X - X[:, hips].mean(axis=1, keepdims=True)
-    return float(np.nanmean(np.linalg.norm(rel(P) - rel(T), axis=-1)[hidden]) * 1000)
-
-
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--methods", default="seed,global,sequence",
@@ -174,7 +165,7 @@ def main(argv=None):
                     T = case.joints_cam
                     r = (path.stem, yaw, noise, m, mpjpe_mm(P, T), root_relative_mpjpe_mm(P, T),
                          procrustes_mpjpe_mm(P, T), key_wrong_fraction(P, T), wrong_side_fraction(P, T),
-                         len(P) / dt, wrong_side_fraction(P, T, min_dz_m=0.10), hidden_error_mm(P, T, hidden))
+                         len(P) / dt, wrong_side_fraction(P, T, min_dz_m=0.10), root_relative_mpjpe_mm(P, T, mask=hidden))
                     rows.append(r)
                     print(f"{r[0]:<32} {r[1]:>4.0f} {r[2]:>5.1f} {r[3]:<8} {r[4]:>7.1f} {r[5]:>7.1f} {r[6]:>6.1f} "
                           f"{r[7]:>8.3f} {r[8]:>6.3f} {r[9]:>8.0f} {r[10]:>6.3f}"

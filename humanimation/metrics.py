@@ -20,11 +20,16 @@ def mpjpe_mm(pred, true) -> float:
     return float(np.nanmean(e) * 1000)
 
 
-def root_relative_mpjpe_mm(pred, true) -> float:
-    """MPJPE after aligning the mid-hip points (each frame), mm."""
+def root_relative_mpjpe_mm(pred, true, mask=None) -> float:
+    """MPJPE after aligning the mid-hip points (each frame), mm; with ``mask`` (N, 16) bool,
+    over those joint-frames only (NaN if none)."""
     pred, true = np.asarray(pred, float), np.asarray(true, float)
     p = pred - pred[:, _HIPS].mean(axis=1, keepdims=True)
     t = true - true[:, _HIPS].mean(axis=1, keepdims=True)
+    if mask is not None:
+        if not np.any(mask):
+            return float("nan")
+        p = np.where(np.asarray(mask, bool)[..., None], p, np.nan)
     return mpjpe_mm(p, t)
 
 

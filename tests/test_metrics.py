@@ -48,3 +48,16 @@ def test_root_relative_and_procrustes_errors_pinned():
     P = T.copy()
     P[:, J["head"], 0] += 0.10
     assert root_relative_mpjpe_mm(P, T) == pytest.approx(100.0 / NUM_JOINTS)
+
+
+def test_root_relative_mpjpe_over_a_mask_of_joint_frames():
+    from humanimation.metrics import root_relative_mpjpe_mm
+    from humanimation.skeleton import JOINT_INDEX
+    true = np.random.default_rng(0).normal(size=(3, 16, 3))
+    pred = true.copy()
+    pred[1, JOINT_INDEX["right_wrist"]] += (0.0, 0.0, 0.3)          # one joint-frame 300 mm off
+    mask = np.zeros((3, 16), bool)
+    mask[1, JOINT_INDEX["right_wrist"]] = mask[2, JOINT_INDEX["head"]] = True
+    assert root_relative_mpjpe_mm(pred, true, mask=mask) == pytest.approx(150.0)
+    assert root_relative_mpjpe_mm(pred, true) == pytest.approx(300.0 / 48)
+    assert np.isnan(root_relative_mpjpe_mm(pred, true, mask=np.zeros((3, 16), bool)))

@@ -214,14 +214,14 @@ class TrackingPass:
         cand = np.flatnonzero(np.isfinite(uv_prev[:, 0]) & ~self.hidden)
         polygons = self._part_polygons(uv_prev, was_alive) if s.regions.enabled else []
         corners = regions.parts_corners(img_prev, polygons, s.regions, self.background_model)
-        part_p0 = np.concatenate([uv_prev[cand]] + [c for c in corners if c is not None])
+        points0 = np.concatenate([uv_prev[cand]] + [c for c in corners if c is not None])
         uv_new = uv_prev.copy()
         fb = np.full(NUM_JOINTS, np.inf)
         score = np.full(NUM_JOINTS, np.nan)
         part_p1, part_fb = np.zeros((0, 2)), np.zeros(0)
-        if len(part_p0):
-            guess = np.concatenate([uv_prev[cand] + s.velocity_damping * self.vel[cand], part_p0[cand.size:]])
-            p1, fb_c, ok = lk_forward_backward(img_prev, img, part_p0, guess, s.flow)
+        if len(points0):
+            guess = np.concatenate([uv_prev[cand] + s.velocity_damping * self.vel[cand], points0[cand.size:]])
+            p1, fb_c, ok = lk_forward_backward(img_prev, img, points0, guess, s.flow)
             part_p1, part_fb = p1[cand.size:], fb_c[cand.size:]
             p1, fb_c, ok = p1[:cand.size], fb_c[:cand.size], ok[:cand.size]
             uv_new[cand], fb[cand] = p1, fb_c
