@@ -7,6 +7,7 @@ import humanimation.lift.global_choice as gc
 from humanimation.lift import pose_prior
 from humanimation.calibrate.p3p import key_triangle_poses
 from humanimation.lift.expand import candidates_for, posture_costs
+from humanimation.lift.limits import twist_violation
 from humanimation.mocap.synthetic import load_clip, shared_data_dir, synthesize
 from humanimation.skeleton import KEY_JOINTS, NUM_JOINTS
 
@@ -17,8 +18,9 @@ def dance():
     return synthesize(X, fps, yaw_deg=30, noise_px=2.0, rng=3)
 
 
-def _brute_force(group, rays, X, L):
-    """Every combination placed joint by joint from scratch."""
+def _brute_force(group, rays, X, L, twisted):
+    """Every combination placed joint by joint from scratch (each candidate's twist
+    violation appended to ``twisted``)."""
     G = len(group)
     unary, cand = [], []
     for c in range(2 ** G):
@@ -27,7 +29,9 @@ def _brute_force(group, rays, X, L):
         u = np.zeros(len(X))
         for i, j in enumerate(group):
             cj, rs, viol = candidates_for(j, rays, Xc, L[j])
-            uj = gc._unary(viol, rs.lengthened_m, L[j]) + posture_costs(j, cj, Xc) + pose_prior.costs(j, cj, Xc)
+            twist = twist_violation(j, cj, Xc[:, None])       # the trunk's twist limit (a hip)
+            twisted.append(twist)
+            uj = gc._unary(viol + twist, rs.lengthened_m, L[j]) + posture_costs(j, cj, Xc) + pose_prior.costs(j, cj, Xc)
             u += np.nan_to_num(uj[:, combo[i]], nan=0.0)
             Xc[:, j] = cj[:, combo[i]]
         unary.append(u)
@@ -43,11 +47,12 @@ def test_group_candidates_equal_every_combination_placed_from_scratch(dance):
     P = key_triangle_poses(case.tracks.uv[:, key], np.array(case.skeleton.key_triangle_m()), case.camera).points_cam
     X = np.full((len(rays), NUM_JOINTS, 3), np.nan)
     X[:, key] = P[:, 0]
+    twisted = []
     for level in gc.GROUP_LEVELS:
         picked = []
         for g in level:
             cand, unary, combos = gc._group_candidates(g, rays, X, L)
-            want_cand, want_unary = _brute_force(g, rays, X, L)
+            want_cand, want_unary = _brute_force(g, rays, X, L, twisted)
             assert combos.shape == (2 ** len(g), len(g))
             np.testing.assert_allclose(unary, want_unary, rtol=1e-12, atol=1e-12)
             np.testing.assert_allclose(cand, want_cand, rtol=1e-12, atol=1e-12, equal_nan=True)
@@ -55,6 +60,8 @@ def test_group_candidates_equal_every_combination_placed_from_scratch(dance):
             picked.append((g, cand[np.arange(len(X)), np.argmin(unary, axis=1)]))
         for g, placed in picked:                          # the next level hangs from this one
             X[:, list(g)] = placed
+    # some pelvis candidates of this dance turn beyond the twist limit (and pay for it)
+    assert np.nanmax(np.concatenate([t.ravel() for t in twisted])) > 0
 
 
 def test_forearm_prior_charges_only_a_hand_well_behind_the_trunk():

@@ -7,7 +7,7 @@ from humanimation.camera import Camera
 from humanimation.errors import InputError
 from humanimation.io import Tracks
 from humanimation.lift.brightness import brightness_choice
-from humanimation.lift.limits import violation
+from humanimation.lift.limits import TWIST_DEG, twist_violation, violation
 from humanimation.lift.overrides import parse_overrides
 from humanimation.metrics import procrustes_mpjpe_mm, root_relative_mpjpe_mm
 from humanimation.mocap.synthetic import load_clip, shared_data_dir, synthesize
@@ -173,6 +173,36 @@ def test_an_upper_arm_crosses_only_in_front_of_the_trunk():
     assert violation(J["left_elbow"], outward, X)[0] == 0
 
 
+def test_a_pelvis_turned_about_the_spine_past_the_twist_limit_breaks_it_by_the_excess():
+    # shoulders along x at y = -0.5, the spine vertical (+y is down), the hips 0.5 m below
+    X, J = _trunk_facing_the_camera()
+
+    def hips_turned(deg):
+        a = np.radians(deg)
+        half = 0.15 * np.array([np.cos(a), 0.0, np.sin(a)])      # turned about the vertical
+        Y = X.copy()
+        Y[0, J["right_hip"]] = np.array([0.0, 0.0, 4.0]) - half
+        Y[0, J["left_hip"]] = np.array([0.0, 0.0, 4.0]) + half
+        return Y
+
+    assert TWIST_DEG == 40.0
+    for deg, excess in ((0, 0.0), (30, 0.0), (-30, 0.0), (50, 10.0), (-55, 15.0), (180, 140.0)):
+        Y = hips_turned(deg)
+        for hip in ("right_hip", "left_hip"):                   # either hip is the candidate
+            got = twist_violation(J[hip], Y[:, J[hip]], Y)[0]
+            assert got == pytest.approx(np.radians(excess), abs=1e-9), (deg, hip)
+    # tilting the pelvis sideways (about the camera's axis) is not a twist
+    Y = hips_turned(0)
+    Y[0, J["right_hip"], 1] += 0.1
+    Y[0, J["left_hip"], 1] -= 0.1
+    assert twist_violation(J["left_hip"], Y[:, J["left_hip"]], Y)[0] == 0
+    # other joints, or the other hip not placed yet: no violation
+    assert twist_violation(J["right_knee"], Y[:, J["right_knee"]], Y)[0] == 0
+    Y = hips_turned(90)
+    Y[0, J["left_hip"]] = np.nan
+    assert twist_violation(J["right_hip"], Y[:, J["right_hip"]], Y)[0] == 0
+
+
 def test_brightness_cue():
     img = np.zeros((50, 50, 3), np.uint8)
     img[:, 25:] = 200
@@ -298,7 +328,7 @@ def test_a_flexing_spine_is_fitted_without_bending_the_body(monkeypatch):
     as the trunk's other bones (KEY_SIGMA), the fit brought the whole body ~15 cm toward
     the camera to keep it short; with the spine's own looser SPINE_SIGMA it does not
     (exact 2D, exact median lengths, 400 frames: camera frame 143 -> 97 mm, root-relative
-    61 -> 54).  Exact 2D taken as exact: no noise floor (with the floor of real tracks,
+    61 -> 54; since the trunk's twist limit in the choices, 141 -> 104 and 59.1 -> 55.7).  Exact 2D taken as exact: no noise floor (with the floor of real tracks,
     NOISE_FLOOR_TORSO, the fit's sigma is 4 px and both give 149 mm)."""
     from humanimation.metrics import mpjpe_mm
     from humanimation.refine import sequence as seq
@@ -318,7 +348,7 @@ def test_a_flexing_spine_is_fitted_without_bending_the_body(monkeypatch):
         m = reconstruct(case.tracks, camera=case.camera, skeleton=case.skeleton)
         errors[name] = (mpjpe_mm(m.joints_cam, case.joints_cam), root_relative_mpjpe_mm(m.joints_cam, case.joints_cam))
     assert errors["SPINE_SIGMA"][0] < errors["KEY_SIGMA"][0] - 30
-    assert errors["SPINE_SIGMA"][1] < errors["KEY_SIGMA"][1] - 4
+    assert errors["SPINE_SIGMA"][1] < errors["KEY_SIGMA"][1] - 2.5
 
 
 def test_glitches_are_lifted_as_missing_points(walk, monkeypatch):

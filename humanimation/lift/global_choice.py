@@ -42,7 +42,7 @@ from ..camera import Camera
 from ..skeleton import JOINT_NAMES, KEY_JOINTS, NUM_JOINTS, PARENTS, Skeleton
 from . import pose_prior
 from .expand import candidates_for, posture_costs
-from .limits import pelvis_frame, sagittal_angle, trunk_frame
+from .limits import pelvis_frame, sagittal_angle, trunk_frame, twist_violation
 from .viterbi import viterbi2
 
 ACCEL_SCALE_M_S2 = 20.0
@@ -274,6 +274,7 @@ def _group_candidates(group, rays, X, L):
         grown = {}
         for prefix, (Xc, cost) in states.items():
             cj, rs, viol = candidates_for(j, rays, Xc, L[j])
+            viol = viol + twist_violation(j, cj, Xc[:, None])
             u = np.nan_to_num(_unary(viol, rs.lengthened_m, L[j]) + posture_costs(j, cj, Xc)
                               + pose_prior.costs(j, cj, Xc), nan=0.0)
             for k in (0, 1):

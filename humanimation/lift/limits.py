@@ -37,6 +37,9 @@ elbows        trunk   upper-arm extension (backwards) <= 75 unless the
 wrists        trunk   elbow flexion <= 160 (angle between the segments);
                       the hinge bends forwards about ``right``: the
                       other way by at most 15
+twist         spine   the hip line turned from the shoulder line about
+                      the spine by at most 40 (:func:`twist_violation`,
+                      global choices only)
 ============  ======  ================================================
 
 :func:`violation` returns by how much (radians) a candidate breaks its
@@ -242,6 +245,38 @@ def _knee_hinge_violation(thigh, shank, flex_axis):
     bend = np.arcsin(np.clip(np.linalg.norm(c, axis=-1), 0, 1))
     weight = np.minimum(bend / (30 * _DEG), 1.0)
     return np.maximum(hinge - KNEE_HINGE_DEG * _DEG, 0) * weight
+
+
+#: The trunk turns about the spine by at most about 45 degrees between the shoulders and
+#: the pelvis (thoracolumbar axial rotation: Kapandji vol. 3; the shared mocap at most 36,
+#: a dance; walking 25).  The angle is the hip line's against the shoulders' right axis
+#: about the spine (hip midpoint -> shoulder midpoint), both made orthogonal to it; a
+#: pelvis turned beyond TWIST_DEG breaks the limit by the excess.  Used by the global
+#: choices (the ``global`` and ``sequence`` methods), not the seed's.
+TWIST_DEG = 40.0
+
+
+def twist_violation(joint: int, cand_cam: np.ndarray, joints_cam: np.ndarray) -> np.ndarray:
+    """Radians by which hip candidates turn the pelvis about the spine beyond ``TWIST_DEG``.
+
+    joint : canonical index (0 for any joint but a hip); cand_cam : (..., 3) metres,
+    camera frame; joints_cam : (..., 16, 3) metres, the shoulders and the other hip
+    placed (0 where the other hip is not: NaN in, 0 out).
+    Returns (...) radians, >= 0.
+    """
+    if joint not in (J["right_hip"], J["left_hip"]):
+        return np.zeros(cand_cam.shape[:-1])
+    X = joints_cam
+    rs, ls = X[..., J["right_shoulder"], :], X[..., J["left_shoulder"], :]
+    other = X[..., J["left_hip"] if joint == J["right_hip"] else J["right_hip"], :]
+    rh, lh = (cand_cam, other) if joint == J["right_hip"] else (other, cand_cam)
+    axis = _unit(0.5 * (rs + ls - rh - lh))
+    hips = rh - lh
+    hips = hips - _dot(hips, axis)[..., None] * axis
+    right = rs - ls
+    right = _unit(right - _dot(right, axis)[..., None] * axis)
+    angle = np.arctan2(np.linalg.norm(cross3(right, hips), axis=-1), _dot(right, hips))
+    return np.nan_to_num(np.maximum(angle - TWIST_DEG * _DEG, 0.0))
 
 
 #: The head's *centre* (docs/conventions.md) sits anywhere from straight above
