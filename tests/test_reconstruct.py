@@ -263,7 +263,7 @@ def test_sequence_without_key_triangle_is_an_input_error(walk):
     # with only a height, the view's readings are reported on this path too (docs/formats.md)
     m = reconstruct(Tracks(uv, case.tracks.image_size, fps), camera=case.camera, height_m=1.7)
     assert "left_wrist" in m.diagnostics["global_choice"]["refinement_skipped"]
-    assert {"view_elevation_deg", "legs_elevation_deg", "choice_limb_factor", "chain_slack",
+    assert {"view_elevation_deg", "legs_elevation_deg", "choice_limb_factor", "chain_slack", "travel_elevation_deg", "travel_depth_sd_m",
             "focal_rejected"} <= set(m.diagnostics)
     assert m.diagnostics["chain_slack"] in (1.0, pipeline.CHAIN_SLACK)
 

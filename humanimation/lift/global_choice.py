@@ -318,13 +318,16 @@ def _planted_ankles(level, per_group, uv, X, camera, fps, K):
     return Xv, w_vel
 
 
-def _tilt_cost(tri_cam):
+def _tilt_cost(tri_cam, elevation_deg: float = 0.0):
     """(N,) cost of key-triangle poses (N, 3, 3) (right shoulder, left shoulder, chest; metres,
-    camera frame) whose top leans away from the camera (``TILT_W``); 0 where undefined."""
+    camera frame) whose top leans away from the camera (``TILT_W``) -- or, seen by a camera
+    that looks down by ``elevation_deg``, leans toward it by less than that; 0 where
+    undefined."""
     up = 0.5 * (tri_cam[:, 0] + tri_cam[:, 1]) - tri_cam[:, 2]
     with np.errstate(invalid="ignore", divide="ignore"):
         away = up[:, 2] / np.linalg.norm(up, axis=-1)       # sine of the lean away from the camera
-    return TILT_W * np.square(np.maximum(0.0, np.nan_to_num(away)) / np.sin(np.radians(TILT_DEG)))
+    lean = np.arcsin(np.clip(np.nan_to_num(away), -1.0, 1.0)) + np.radians(elevation_deg)
+    return TILT_W * np.square(np.sin(np.maximum(0.0, lean)) / np.sin(np.radians(TILT_DEG)))
 
 
 def _unary(viol, lengthened, L):
@@ -361,8 +364,10 @@ class KeyTrianglePath:
     w_acc: float
 
 
-def key_triangle_path(uv: np.ndarray, camera: Camera, skeleton: Skeleton, fps: float) -> KeyTrianglePath:
-    """Steps 1-3 of the module docstring on tracks ``uv`` (N, 16, 2) pixels (:class:`KeyTrianglePath`)."""
+def key_triangle_path(uv: np.ndarray, camera: Camera, skeleton: Skeleton, fps: float,
+                      elevation_deg: float = 0.0) -> KeyTrianglePath:
+    """Steps 1-3 of the module docstring on tracks ``uv`` (N, 16, 2) pixels (:class:`KeyTrianglePath`);
+    ``elevation_deg``: how far the camera looks down, when known (:func:`_tilt_cost`)."""
     N = uv.shape[0]
     rays = camera.rays(uv)
     L = skeleton.parent_lengths()
@@ -404,7 +409,7 @@ def key_triangle_path(uv: np.ndarray, camera: Camera, skeleton: Skeleton, fps: f
                 cost += unary[rows, pick]
                 Xk[:, list(g)] = cand[rows, pick]
         for i, k in enumerate(batch):
-            pose_cost[:, k] = np.where(valid[:, k], cost[i * N:(i + 1) * N] + _tilt_cost(P[:, k]), np.inf)
+            pose_cost[:, k] = np.where(valid[:, k], cost[i * N:(i + 1) * N] + _tilt_cost(P[:, k], elevation_deg), np.inf)
 
     # 3. One pose per frame, over the whole sequence.
     tri = np.where(valid[..., None, None], P, np.nan).reshape(N, K, 9)
@@ -420,7 +425,8 @@ def key_triangle_path(uv: np.ndarray, camera: Camera, skeleton: Skeleton, fps: f
 
 
 def lift_global(uv: np.ndarray, camera: Camera, skeleton: Skeleton, *, fps: float = 30.0,
-                overrides: dict | None = None, key_path: KeyTrianglePath | None = None) -> tuple[np.ndarray, dict]:
+                overrides: dict | None = None, key_path: KeyTrianglePath | None = None,
+                elevation_deg: float = 0.0) -> tuple[np.ndarray, dict]:
     """3D joints with sequence-wide choices.
 
     Parameters
@@ -430,12 +436,14 @@ def lift_global(uv: np.ndarray, camera: Camera, skeleton: Skeleton, *, fps: floa
     overrides : {(frame, joint): 0 near | 1 far}
     key_path : :func:`key_triangle_path` of these same arguments, when the caller
         already has it (not recomputed; not modified)
+    elevation_deg : degrees the camera looks down, when known (0: level or unknown); the
+        key triangle's tilt prior expects the trunk's top to lean toward the camera by it
 
     Returns joints_cam (N, 16, 3) metres, camera frame, and diagnostics.
     """
     uv = np.asarray(uv, dtype=float)
     N = uv.shape[0]
-    kp = key_triangle_path(uv, camera, skeleton, fps) if key_path is None else key_path
+    kp = key_triangle_path(uv, camera, skeleton, fps, elevation_deg) if key_path is None else key_path
     X, rays, L, w_acc = kp.X.copy(), kp.rays, kp.L, kp.w_acc
     valid, pose_cost, tri_choice, none, sigma_acc = kp.valid, kp.pose_cost, kp.tri_choice, kp.none, kp.sigma_acc
 

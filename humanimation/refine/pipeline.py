@@ -8,7 +8,7 @@ from ..camera import Camera
 from ..checks import require_key_triangle_seen
 from ..lift.global_choice import key_triangle_path, lift_global
 from ..lift.limits import trunk_frame
-from ..skeleton import JOINT_INDEX, JOINT_NAMES, LIMB_BONES, Skeleton, bone_key
+from ..skeleton import JOINT_INDEX, JOINT_NAMES, KEY_JOINTS, LIMB_BONES, Skeleton, bone_key
 from .butterworth import butterworth_lowpass
 from .floor import planted_mask
 from .proportions import key_triangle_depth_m, lengths_from_projections
@@ -100,6 +100,45 @@ CHOICE_LIMB_FACTOR = 0.97
 #: (then, with the upright bones corrected at views that read looking down,
 #: proportions.UPRIGHT_BONES: 66.5, 76.6, 74.4).
 LEVEL_VIEW_DEG = 10.0
+#: A person who travels over a level floor carries the key triangle at a nearly constant
+#: height above it (the chest bobs a few cm while walking), so its path, each frame's
+#: centroid at its depth (camera frame), lies in a plane parallel to the floor, and the
+#: slope of its height against its depth is the camera's elevation (an unrolled camera:
+#: its x axis level).  The depths are P3P's on the table's triangle, right up to one
+#: factor, which the slope does not see; their jitter is small against a travel of
+#: metres.  Read when the depths spread by at least TRAVEL_MIN_SD_M (standard deviation
+#: over the frames; :func:`travel_elevation_deg`).  On the 7 shared mocap clips at yaw 0
+#: / 60, 2 px, low-passed, with the camera level / 10 / 20 deg down: the walks, hops,
+#: lambada and zombie walk (depth spread 0.5-1.4 m) within 1.5 deg of the truth but the
+#: mj walk at yaw 60 (spread 0.28 m: 8 deg off); the dance at yaw 0 (1.2 m, it crouches as
+#: it goes) 2-5 deg off; the charleston (0.1 m) 0-18 deg off.  The trunk's own lean, read
+#: instead where nobody travels, came out 8 deg for the frontal walk 20 deg down and -15
+#: deg level.
+TRAVEL_MIN_SD_M = 0.5
+
+
+def travel_elevation_deg(uv: np.ndarray, depth_m: np.ndarray, camera: Camera) -> tuple[float, float]:
+    """The camera's elevation from the key triangle's path, degrees (positive: looking
+    down), and the spread of its depths (standard deviation, metres): NaN for the
+    elevation when they spread less than :data:`TRAVEL_MIN_SD_M` or fewer than 10
+    frames have a depth.
+
+    uv : (N, 16, 2) pixels; depth_m : (N,) metres, the key triangle's centroid's depth per
+    frame (:func:`~.proportions.key_triangle_depth_m`), NaN where unknown."""
+    c = np.mean(uv[:, list(KEY_JOINTS)], axis=1)                     # (N, 2) pixels
+    ok = np.isfinite(c).all(axis=-1) & np.isfinite(depth_m)
+    if ok.sum() < 10:
+        return float("nan"), float("nan")
+    ray = camera.rays(c[ok])                                          # (M, 3) unit, camera frame
+    Z = np.asarray(depth_m, dtype=float)[ok]
+    Y = ray[:, 1] / ray[:, 2] * Z                                     # metres, camera frame
+    spread = float(np.std(Z))
+    if spread < TRAVEL_MIN_SD_M:
+        return float("nan"), spread
+    slope = np.polyfit(Z, Y, 1)[0]                                    # dY/dZ = -tan(elevation)
+    return float(np.degrees(np.arctan(-slope))), spread
+
+
 #: The limb bones :data:`CHOICE_LIMB_FACTOR` applies to.
 LIMB_BONE_KEYS = tuple(bone_key(p, c) for p, c in LIMB_BONES)
 #: The estimated lengths are taken this much longer (choices and fit) when the
@@ -200,12 +239,14 @@ def choice_skeleton(estimated: Skeleton) -> Skeleton:
                      for k, v in estimated.bone_lengths_m.items()})
 
 
-def _view_diagnostics(elevation: float, legs_elevation: float, limb_factor: float, chain_slack: float) -> dict:
+def _view_diagnostics(elevation: float, legs_elevation: float, limb_factor: float, chain_slack: float,
+                      travel: tuple[float, float]) -> dict:
     """What the view's readings decided (docs/formats.md): the readings in degrees (None where
-    not read) and the factors applied."""
-    def deg(a):
+    not read), the travel's depth spread in metres, and the factors applied."""
+    def rounded(a):
         return round(a, 2) if np.isfinite(a) else None
-    return {"view_elevation_deg": deg(elevation), "legs_elevation_deg": deg(legs_elevation),
+    return {"view_elevation_deg": rounded(elevation), "legs_elevation_deg": rounded(legs_elevation),
+            "travel_elevation_deg": rounded(travel[0]), "travel_depth_sd_m": rounded(travel[1]),
             "choice_limb_factor": limb_factor, "chain_slack": chain_slack}
 
 
@@ -268,15 +309,21 @@ def lift_sequence(uv: np.ndarray, camera: Camera, skeleton_prior: Skeleton, *, f
     proportions = None
     elevation, legs_elevation, limb_factor, chain_slack = float("nan"), float("nan"), 1.0, 1.0
     choose_with = skeleton_prior
+    # the camera's elevation from the person's travel, when they travel (else NaN): the
+    # choices then expect the trunk's top to lean toward the camera by it (cameras look
+    # level or down at people: a reading below level is taken as level there)
+    depth_m = key_triangle_depth_m(uv_choose, camera, skeleton_prior)
+    travel_elevation, travel_sd_m = travel_elevation_deg(uv_choose, depth_m, camera)
+    tilt_deg = max(travel_elevation, 0.0) if np.isfinite(travel_elevation) else 0.0
     if not lengths_known:
         # only a height: the proportions from the tracks (:mod:`.proportions`) before the choices
         table = skeleton_prior
-        depth_m = key_triangle_depth_m(uv_choose, camera, table)
         skeleton_prior, proportions = lengths_from_projections(uv_choose, depth_m, camera, table, HEIGHT_CHAIN)
         choose_with = skeleton_prior
-        # the view's elevation from the key triangle the choices take (NaN, none anywhere: neither branch)
-        key_path = key_triangle_path(uv_choose, camera, skeleton_prior, fps)
-        elevation = view_elevation_deg(key_path.X)
+        # the view's elevation: the travel's, else the key triangle's the choices take (NaN,
+        # none anywhere: neither branch)
+        key_path = key_triangle_path(uv_choose, camera, skeleton_prior, fps, elevation_deg=tilt_deg)
+        elevation = travel_elevation if np.isfinite(travel_elevation) else view_elevation_deg(key_path.X)
         if elevation < LEVEL_VIEW_DEG:
             # a camera about level: the choices with the limbs short; and, when the legs
             # read level too (a first round of choices on a sample of the frames), the
@@ -284,7 +331,8 @@ def lift_sequence(uv: np.ndarray, camera: Camera, skeleton_prior: Skeleton, *, f
             sample, sample_fps = _reading_sample(uv_choose, fps)
             whole = len(sample) == len(uv_choose)          # the sample is the clip: its key triangle is known
             legs_elevation = legs_elevation_deg(lift_global(sample, camera, skeleton_prior, fps=sample_fps,
-                                                            key_path=key_path if whole else None)[0])
+                                                            key_path=key_path if whole else None,
+                                                            elevation_deg=tilt_deg)[0])
             if legs_elevation < LEVEL_VIEW_DEG:
                 chain_slack = CHAIN_SLACK
                 skeleton_prior = skeleton_prior.scaled(CHAIN_SLACK)
@@ -295,7 +343,7 @@ def lift_sequence(uv: np.ndarray, camera: Camera, skeleton_prior: Skeleton, *, f
             skeleton_prior, proportions = lengths_from_projections(uv_choose, depth_m, camera, table,
                                                                    HEIGHT_CHAIN, elevation_deg=elevation)
             choose_with = skeleton_prior
-    X0, gdiag = lift_global(uv_choose, camera, choose_with, fps=fps, overrides=overrides)
+    X0, gdiag = lift_global(uv_choose, camera, choose_with, fps=fps, overrides=overrides, elevation_deg=tilt_deg)
     X0, _ = interpolate_gaps(X0)
     if progress is not None:
         progress("choices", 1, 1)
@@ -308,7 +356,7 @@ def lift_sequence(uv: np.ndarray, camera: Camera, skeleton_prior: Skeleton, *, f
         return X0, {"global_choice": gdiag, **noise_diag,
                     "glitches": glitches.summary(), "swaps": swaps.summary(),
                     "inferred_fraction": float(inferred.mean()), "focal_estimated": False,
-                    "focal_rejected": None, **_view_diagnostics(elevation, legs_elevation, limb_factor, chain_slack),
+                    "focal_rejected": None, **_view_diagnostics(elevation, legs_elevation, limb_factor, chain_slack, (travel_elevation, travel_sd_m)),
                     "estimated_bone_lengths_m": dict(skeleton_prior.bone_lengths_m),
                     "estimated_focal_px": float(camera.focal_px)}, skeleton_prior, camera
     # planted: from the low-passed tracks (white noise alone moves a point faster than a foot),
@@ -347,7 +395,7 @@ def lift_sequence(uv: np.ndarray, camera: Camera, skeleton_prior: Skeleton, *, f
         "rounds": history,
         "global_choice": gdiag,
         "proportions_from_tracks": proportions,
-        **_view_diagnostics(elevation, legs_elevation, limb_factor, chain_slack),
+        **_view_diagnostics(elevation, legs_elevation, limb_factor, chain_slack, (travel_elevation, travel_sd_m)),
         "estimated_bone_lengths_m": {k: round(v, 4) for k, v in skeleton.bone_lengths_m.items()},
         "estimated_focal_px": float(cam.focal_px),
         "focal_estimated": bool(estimate_focal),
