@@ -88,6 +88,35 @@ def test_forearm_prior_charges_only_a_hand_well_behind_the_trunk():
     assert limits.posture_cost(J["right_elbow"], X[:, J["right_elbow"]], X)[0] > 0
 
 
+def test_an_upper_arm_swung_back_costs_more_than_one_raised_forward_by_as_much():
+    from humanimation.lift import limits
+    from humanimation.skeleton import JOINT_INDEX as J
+    # trunk facing -z (toward a camera at the origin): right = -x, up = -y, forward = -z
+    X = np.full((1, NUM_JOINTS, 3), np.nan)
+    X[0, J["right_shoulder"]] = [-0.18, -0.3, 4.0]
+    X[0, J["left_shoulder"]] = [0.18, -0.3, 4.0]
+    X[0, J["chest"]] = [0.0, -0.12, 4.0]
+
+    def cost(joint, forward_deg):                       # upper arm 0.3 m, swung forward of hanging
+        a = np.radians(forward_deg)
+        shoulder = X[0, J["right_shoulder" if joint == "right_elbow" else "left_shoulder"]]
+        return limits.posture_cost(J[joint], (shoulder + 0.3 * np.array([0.0, np.cos(a), -np.sin(a)]))[None], X)[0]
+
+    assert limits.ARM_BACK_SCALE_DEG == 45.0
+    for arm in ("right_elbow", "left_elbow"):
+        assert cost(arm, 0.0) == pytest.approx(0.0, abs=1e-12)
+        assert cost(arm, 40.0) == pytest.approx((40 / 75) ** 2)              # forward: the standing scale
+        assert cost(arm, -40.0) == pytest.approx((40 / 45) ** 2)             # back: the narrower one
+        # the zombie walk's arm raised 78 deg forward against its mirror 40 deg back: the
+        # standing prior's lead for the mirror, 1.08 - 0.28, is down to 1.08 - 0.79
+        assert cost(arm, 78.0) - cost(arm, -40.0) == pytest.approx((78 / 75) ** 2 - (40 / 45) ** 2)
+    # the knees keep one symmetric scale
+    hip = np.array([-0.1, 0.2, 4.0])
+    X[0, J["right_hip"]] = hip
+    knee = lambda a: limits.posture_cost(J["right_knee"], (hip + 0.4 * np.array([0.0, np.cos(np.radians(a)), -np.sin(np.radians(a))]))[None], X)[0]
+    assert knee(-30.0) == pytest.approx(knee(30.0))
+
+
 def test_head_prior_prefers_the_head_centre_forward_of_the_neck():
     from humanimation.lift import limits
     from humanimation.skeleton import JOINT_INDEX as J

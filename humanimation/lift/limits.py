@@ -46,7 +46,8 @@ twist         spine   the hip line turned from the shoulder line about
 joint's limit: 0 inside the range.  :func:`posture_cost` is the soft prior
 on top: spine, neck, pelvis and limbs near a standing body's directions, and
 the forearm in front of the trunk's frontal plane or not far behind it
-(``FOREARM_W``).
+(``FOREARM_W``), an upper arm swung back charged more than one raised forward
+(``ARM_BACK_SCALE_DEG``).
 """
 
 from __future__ import annotations
@@ -326,6 +327,21 @@ _PRIOR_PARENT = {"neck": "chest", "head": "neck", "abdomen": "chest", "right_hip
                  "right_knee": "right_hip", "left_knee": "left_hip"}
 #: Angles (degrees) around a neutral direction that cost nothing.
 _PRIOR_FREE_DEG = {"head": HEAD_FREE_DEG}
+#: An upper arm behind the trunk's frontal plane is scaled by this instead (degrees):
+#: the shoulder flexes (forward) to 180 but extends (backward) only to about 60 (AAOS),
+#: and arms work in front of the body, so one swung back is rarer than one raised
+#: forward by as much.  The standing prior alone charged an arm raised 78 deg forward
+#: (the zombie walk's, along the camera's rays) 1.08 and its mirror, 40 deg back, 0.28;
+#: with this, 0.79.
+#: Measured (benchmarks/reconstruct.py --methods sequence, whole clips, mean root-relative
+#: mm of the 8 cases, 75 (symmetric) -> 45): height only 2 px 52.0 -> 51.3; exact 2D
+#: (--known-noise) 25.0 -> 24.8; 20 % missing 52.1 -> 52.2; seed 1 50.4 -> 50.6; no
+#: camera 53.2 -> 53.2; --occlude 1 61.0 -> 60.8; 10 / 20 deg down 59.1 / 58.9 -> 58.5 /
+#: 58.5; the held-out ASF/AMC clips level 71.0 -> 71.0, 10 / 20 deg down 83.1 / 87.1 ->
+#: 73.0 / 82.4 (zombie walk yaw 0 at 10 down 159.8 -> 107.8).  35 / 55: level 52.3 / 51.3,
+#: ASF/AMC 10 down 72.4 / 77.1.
+ARM_BACK_SCALE_DEG = 45.0
+_ARMS = (J["right_elbow"], J["left_elbow"])
 _PRIOR_BY_INDEX = {J[n]: (J[_PRIOR_PARENT[n]], np.asarray(v) / np.linalg.norm(v), s * _DEG,
                           _PRIOR_FREE_DEG.get(n, 0.0) * _DEG)
                    for n, (v, s) in _PRIOR.items()}
@@ -353,7 +369,8 @@ _FOREARM_PRIOR = {J["right_wrist"]: J["right_elbow"], J["left_wrist"]: J["left_e
 def posture_cost(joint: int, cand_cam: np.ndarray, joints_cam: np.ndarray) -> np.ndarray:
     """Dimensionless soft cost of a candidate's bone direction against the
     neutral standing posture, in the trunk frame (0 for joints without a prior);
-    for the wrists, the forearm's lean behind the trunk's frontal plane (``FOREARM_W``).
+    for the wrists, the forearm's lean behind the trunk's frontal plane (``FOREARM_W``);
+    an upper arm behind that plane on the narrower ``ARM_BACK_SCALE_DEG``.
 
     Shapes as :func:`violation`; returns shape (...).
     """
@@ -369,4 +386,6 @@ def posture_cost(joint: int, cand_cam: np.ndarray, joints_cam: np.ndarray) -> np
     neutral = w[0] * right + w[1] * up + w[2] * fwd
     d = _unit(cand_cam - X[..., parent, :])
     ang = np.arccos(np.clip(_dot(d, neutral), -1, 1))
+    if joint in _ARMS:
+        scale = np.where(_dot(d, fwd) < 0, ARM_BACK_SCALE_DEG * _DEG, scale)
     return np.square(np.maximum(ang - free, 0.0) / scale)
