@@ -55,7 +55,11 @@ class PassSettings:
     fb_sigma_px : scale of the forward-backward term of the confidence
     ncc_min : best template score below which a joint is lost (occluded)
     ncc_update : score above which the recent template is replaced
-    recover_ncc : score a template search needs to re-acquire a lost joint
+    recover_ncc : score a template search needs to re-acquire a lost joint (0.85: on
+        bare skin or a uniform sleeve a template matches beside its joint, and a joint
+        re-acquired in the wrong place is then tracked on, confidently wrong, while the
+        3D stage fills a missing stretch from the joint's parent; docs/tracking.md,
+        session 18)
     recover_frac : search radius as a fraction of the body size
     patch_px : template side
     velocity_damping : fraction of last displacement used as the next guess
@@ -88,7 +92,7 @@ class PassSettings:
     fb_sigma_px: float = 1.0
     ncc_min: float = 0.5
     ncc_update: float = 0.8
-    recover_ncc: float = 0.75
+    recover_ncc: float = 0.85
     recover_frac: float = 0.08
     patch_px: int = 21
     velocity_damping: float = 0.5
