@@ -143,7 +143,12 @@ def test_the_choices_expect_the_elevation_the_travel_reads(long_walk, monkeypatc
     case = synthesize(long_walk.joints_world, long_walk.fps, pitch_deg=20.0, noise_px=2.0, rng=0)
     asked = []
     real_lift = pipeline.lift_global
-    monkeypatch.setattr(pipeline, "lift_global", lambda *a, **kw: (asked.append(kw["elevation_deg"]), real_lift(*a, **kw))[1])
+
+    def spy(*a, **kw):
+        asked.append(kw["elevation_deg"])
+        return real_lift(*a, **kw)
+
+    monkeypatch.setattr(pipeline, "lift_global", spy)
     m = reconstruct(case.tracks, camera=case.camera, height_m=long_walk.standing_height_m)
     with_reading = root_relative_mpjpe_mm(m.joints_cam, case.joints_cam)
     d = m.diagnostics
@@ -165,7 +170,12 @@ def test_a_reading_below_level_is_taken_as_level(long_walk, monkeypatch):
     case = synthesize(long_walk.joints_world[:120], long_walk.fps, yaw_deg=30.0, noise_px=2.0, rng=0)
     asked = []
     real_lift = pipeline.lift_global
-    monkeypatch.setattr(pipeline, "lift_global", lambda *a, **kw: (asked.append(kw["elevation_deg"]), real_lift(*a, **kw))[1])
+
+    def spy(*a, **kw):
+        asked.append(kw["elevation_deg"])
+        return real_lift(*a, **kw)
+
+    monkeypatch.setattr(pipeline, "lift_global", spy)
     monkeypatch.setattr(pipeline, "travel_elevation_deg", lambda *a: (-7.0, 1.0))
     m = reconstruct(case.tracks, camera=case.camera, height_m=long_walk.standing_height_m)
     assert m.diagnostics["travel_elevation_deg"] == -7.0 and set(asked) == {0.0}

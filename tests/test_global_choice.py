@@ -113,7 +113,11 @@ def test_an_upper_arm_swung_back_costs_more_than_one_raised_forward_by_as_much()
     # the knees keep one symmetric scale
     hip = np.array([-0.1, 0.2, 4.0])
     X[0, J["right_hip"]] = hip
-    knee = lambda a: limits.posture_cost(J["right_knee"], (hip + 0.4 * np.array([0.0, np.cos(np.radians(a)), -np.sin(np.radians(a))]))[None], X)[0]
+
+    def knee(forward_deg):                              # thigh 0.4 m, swung forward of hanging
+        a = np.radians(forward_deg)
+        return limits.posture_cost(J["right_knee"], (hip + 0.4 * np.array([0.0, np.cos(a), -np.sin(a)]))[None], X)[0]
+
     assert knee(-30.0) == pytest.approx(knee(30.0))
 
 

@@ -409,7 +409,8 @@ def key_triangle_path(uv: np.ndarray, camera: Camera, skeleton: Skeleton, fps: f
                 cost += unary[rows, pick]
                 Xk[:, list(g)] = cand[rows, pick]
         for i, k in enumerate(batch):
-            pose_cost[:, k] = np.where(valid[:, k], cost[i * N:(i + 1) * N] + _tilt_cost(P[:, k], elevation_deg), np.inf)
+            pose_cost[:, k] = np.where(valid[:, k], cost[i * N:(i + 1) * N] + _tilt_cost(P[:, k], elevation_deg),
+                                       np.inf)
 
     # 3. One pose per frame, over the whole sequence.
     tri = np.where(valid[..., None, None], P, np.nan).reshape(N, K, 9)

@@ -343,7 +343,8 @@ def lift_sequence(uv: np.ndarray, camera: Camera, skeleton_prior: Skeleton, *, f
             skeleton_prior, proportions = lengths_from_projections(uv_choose, depth_m, camera, table,
                                                                    HEIGHT_CHAIN, elevation_deg=elevation)
             choose_with = skeleton_prior
-    X0, gdiag = lift_global(uv_choose, camera, choose_with, fps=fps, overrides=overrides, elevation_deg=tilt_deg)
+    X0, gdiag = lift_global(uv_choose, camera, choose_with, fps=fps, overrides=overrides,
+                            elevation_deg=tilt_deg)
     X0, _ = interpolate_gaps(X0)
     if progress is not None:
         progress("choices", 1, 1)
@@ -356,7 +357,9 @@ def lift_sequence(uv: np.ndarray, camera: Camera, skeleton_prior: Skeleton, *, f
         return X0, {"global_choice": gdiag, **noise_diag,
                     "glitches": glitches.summary(), "swaps": swaps.summary(),
                     "inferred_fraction": float(inferred.mean()), "focal_estimated": False,
-                    "focal_rejected": None, **_view_diagnostics(elevation, legs_elevation, limb_factor, chain_slack, (travel_elevation, travel_sd_m)),
+                    "focal_rejected": None,
+                    **_view_diagnostics(elevation, legs_elevation, limb_factor, chain_slack,
+                                        (travel_elevation, travel_sd_m)),
                     "estimated_bone_lengths_m": dict(skeleton_prior.bone_lengths_m),
                     "estimated_focal_px": float(camera.focal_px)}, skeleton_prior, camera
     # planted: from the low-passed tracks (white noise alone moves a point faster than a foot),
@@ -395,7 +398,8 @@ def lift_sequence(uv: np.ndarray, camera: Camera, skeleton_prior: Skeleton, *, f
         "rounds": history,
         "global_choice": gdiag,
         "proportions_from_tracks": proportions,
-        **_view_diagnostics(elevation, legs_elevation, limb_factor, chain_slack, (travel_elevation, travel_sd_m)),
+        **_view_diagnostics(elevation, legs_elevation, limb_factor, chain_slack,
+                            (travel_elevation, travel_sd_m)),
         "estimated_bone_lengths_m": {k: round(v, 4) for k, v in skeleton.bone_lengths_m.items()},
         "estimated_focal_px": float(cam.focal_px),
         "focal_estimated": bool(estimate_focal),
