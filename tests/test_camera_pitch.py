@@ -135,12 +135,9 @@ def test_travel_elevation_reads_the_cameras_look_down_angle(long_walk):
     assert np.isnan(travel_elevation_deg(case.tracks.uv, few, case.camera)[0])
 
 
-def test_the_choices_expect_the_elevation_the_travel_reads(long_walk, monkeypatch):
-    # the frontal walk 20 deg down, only the height given (300 frames, 2 px): the trunk's
-    # own lean reads -5 deg (level), and the mirrored trunk wins; the travel reads 19.1
-    # (measured 79.5 mm with it, 112.6 without)
+def _record_choice_elevations(monkeypatch) -> list:
+    """The ``elevation_deg`` of every lift_global call the pipeline makes, recorded into the returned list."""
     import humanimation.refine.pipeline as pipeline
-    case = synthesize(long_walk.joints_world, long_walk.fps, pitch_deg=20.0, noise_px=2.0, rng=0)
     asked = []
     real_lift = pipeline.lift_global
 
@@ -149,6 +146,16 @@ def test_the_choices_expect_the_elevation_the_travel_reads(long_walk, monkeypatc
         return real_lift(*a, **kw)
 
     monkeypatch.setattr(pipeline, "lift_global", spy)
+    return asked
+
+
+def test_the_choices_expect_the_elevation_the_travel_reads(long_walk, monkeypatch):
+    # the frontal walk 20 deg down, only the height given (300 frames, 2 px): the trunk's
+    # own lean reads -5 deg (level), and the mirrored trunk wins; the travel reads 19.1
+    # (measured 79.5 mm with it, 112.6 without)
+    import humanimation.refine.pipeline as pipeline
+    case = synthesize(long_walk.joints_world, long_walk.fps, pitch_deg=20.0, noise_px=2.0, rng=0)
+    asked = _record_choice_elevations(monkeypatch)
     m = reconstruct(case.tracks, camera=case.camera, height_m=long_walk.standing_height_m)
     with_reading = root_relative_mpjpe_mm(m.joints_cam, case.joints_cam)
     d = m.diagnostics
@@ -168,14 +175,7 @@ def test_a_reading_below_level_is_taken_as_level(long_walk, monkeypatch):
     # on a level camera) leaves the level prior
     import humanimation.refine.pipeline as pipeline
     case = synthesize(long_walk.joints_world[:120], long_walk.fps, yaw_deg=30.0, noise_px=2.0, rng=0)
-    asked = []
-    real_lift = pipeline.lift_global
-
-    def spy(*a, **kw):
-        asked.append(kw["elevation_deg"])
-        return real_lift(*a, **kw)
-
-    monkeypatch.setattr(pipeline, "lift_global", spy)
+    asked = _record_choice_elevations(monkeypatch)
     monkeypatch.setattr(pipeline, "travel_elevation_deg", lambda *a: (-7.0, 1.0))
     m = reconstruct(case.tracks, camera=case.camera, height_m=long_walk.standing_height_m)
     assert m.diagnostics["travel_elevation_deg"] == -7.0 and set(asked) == {0.0}
