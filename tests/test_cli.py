@@ -155,6 +155,28 @@ def test_reconstruct_says_which_floor_it_held_the_feet_to(tmp_path, capsys):
     assert floor_line(m) is None
 
 
+def test_reconstruct_says_how_far_the_camera_looks_down_when_the_person_travels(tmp_path, capsys):
+    from humanimation.commands.reconstruct import view_line
+    from humanimation.io import load_motion, save_camera, save_tracks
+    from humanimation.mocap.synthetic import load_mapped_clip, shared_data_dir, synthesize
+    clip = load_mapped_clip(shared_data_dir() / "mocap" / "cmu_02_01_walk.bvh")
+    case = synthesize(clip.joints_world[:300], clip.fps, pitch_deg=20.0, noise_px=2.0, rng=0)
+    save_tracks(tmp_path / "t.json", case.tracks)
+    save_camera(tmp_path / "c.json", case.camera)
+    assert main(["reconstruct", str(tmp_path / "t.json"), "--camera", str(tmp_path / "c.json"), "--height-m", "1.5",
+                 "-o", str(tmp_path / "m.json"), "--quiet"]) == 0
+    line = [x for x in capsys.readouterr().err.splitlines() if x.startswith("view: ")]
+    m = load_motion(tmp_path / "m.json")
+    e = m.diagnostics["travel_elevation_deg"]
+    assert e == pytest.approx(20.0, abs=1.5)
+    assert len(line) == 1 and line[0] == view_line(m)
+    assert line[0].startswith(f"view: the camera looks {e:.1f} deg down, read from the person's travel")
+    m.diagnostics.update(travel_elevation_deg=-3.04, travel_depth_sd_m=0.71)
+    assert view_line(m) == "view: the camera looks 3.0 deg up (taken as level), read from the person's travel (depth spread 0.71 m)"
+    m.diagnostics.update(travel_elevation_deg=None, travel_depth_sd_m=0.2)   # nobody travelled: nothing said
+    assert view_line(m) is None
+
+
 def test_demo_writes_its_files(tmp_path, capsys):
     code = main(["demo", "-o", str(tmp_path / "d"), "--clip", "cmu-walk", "--method", "global", "--no-movie"])
     out = capsys.readouterr().out

@@ -70,9 +70,22 @@ def run(args) -> int:
 
 def note_lines(motion) -> list[str]:
     """What a command says after a reconstruction besides its summary: the focal length's
-    origin (:func:`focal_line`), what was cleaned off the tracks (:func:`cleaning_line`) and
-    the floor the fit found (:func:`floor_line`)."""
-    return [line for line in (focal_line(motion), cleaning_line(motion), floor_line(motion)) if line]
+    origin (:func:`focal_line`), what was cleaned off the tracks (:func:`cleaning_line`), the
+    camera's elevation read from the person's travel (:func:`view_line`) and the floor the fit
+    found (:func:`floor_line`)."""
+    lines = (focal_line(motion), cleaning_line(motion), view_line(motion), floor_line(motion))
+    return [line for line in lines if line]
+
+
+def view_line(motion) -> str | None:
+    """The camera's elevation as the person's travel reads it (``diagnostics.travel_elevation_deg``,
+    docs/formats.md); None where it was not read."""
+    d = motion.diagnostics
+    e, sd = d.get("travel_elevation_deg"), d.get("travel_depth_sd_m")
+    if e is None:
+        return None
+    how = f"{e:.1f} deg down" if e >= 0 else f"{-e:.1f} deg up (taken as level)"
+    return f"view: the camera looks {how}, read from the person's travel (depth spread {sd:.2f} m)"
 
 
 def floor_line(motion) -> str | None:
