@@ -132,18 +132,24 @@ def test_reconstruct_says_what_it_cleaned_off_the_tracks(tmp_path, capsys):
     assert cleaning_line(m) == "tracks cleaned: 1 glitch lifted as missing points (head 1)"
 
 
-def test_reconstruct_says_which_floor_it_held_the_feet_to(tmp_path, capsys):
-    from humanimation.commands.reconstruct import floor_line
+def _reconstruct_walk(tmp_path, capsys, prefix, frames, height_m, **view):
+    """The 02 walk's first ``frames`` frames synthesized with ``view`` (2 px), reconstructed by the
+    command line with the camera and ``height_m``: (case, motion, the stderr lines starting with ``prefix``)."""
     from humanimation.io import load_motion, save_camera, save_tracks
     from humanimation.mocap.synthetic import load_mapped_clip, shared_data_dir, synthesize
     clip = load_mapped_clip(shared_data_dir() / "mocap" / "cmu_02_01_walk.bvh")
-    case = synthesize(clip.joints_world[:240], clip.fps, yaw_deg=60.0, noise_px=2.0, rng=1)
+    case = synthesize(clip.joints_world[:frames], clip.fps, noise_px=2.0, **view)
     save_tracks(tmp_path / "t.json", case.tracks)
     save_camera(tmp_path / "c.json", case.camera)
-    assert main(["reconstruct", str(tmp_path / "t.json"), "--camera", str(tmp_path / "c.json"), "--height-m", "1.7",
-                 "-o", str(tmp_path / "m.json"), "--quiet"]) == 0
-    line = [x for x in capsys.readouterr().err.splitlines() if x.startswith("floor: ")]
-    m = load_motion(tmp_path / "m.json")
+    assert main(["reconstruct", str(tmp_path / "t.json"), "--camera", str(tmp_path / "c.json"),
+                 "--height-m", str(height_m), "-o", str(tmp_path / "m.json"), "--quiet"]) == 0
+    lines = [x for x in capsys.readouterr().err.splitlines() if x.startswith(prefix)]
+    return case, load_motion(tmp_path / "m.json"), lines
+
+
+def test_reconstruct_says_which_floor_it_held_the_feet_to(tmp_path, capsys):
+    from humanimation.commands.reconstruct import floor_line
+    case, m, line = _reconstruct_walk(tmp_path, capsys, "floor: ", 240, 1.7, yaw_deg=60.0, rng=1)
     assert len(line) == 1 and line[0] == floor_line(m)
     # the camera's true height above the plane through the planted ankles
     n_true = case.world2cam_R @ np.array([0.0, 1.0, 0.0])
@@ -157,16 +163,7 @@ def test_reconstruct_says_which_floor_it_held_the_feet_to(tmp_path, capsys):
 
 def test_reconstruct_says_how_far_the_camera_looks_down_when_the_person_travels(tmp_path, capsys):
     from humanimation.commands.reconstruct import view_line
-    from humanimation.io import load_motion, save_camera, save_tracks
-    from humanimation.mocap.synthetic import load_mapped_clip, shared_data_dir, synthesize
-    clip = load_mapped_clip(shared_data_dir() / "mocap" / "cmu_02_01_walk.bvh")
-    case = synthesize(clip.joints_world[:300], clip.fps, pitch_deg=20.0, noise_px=2.0, rng=0)
-    save_tracks(tmp_path / "t.json", case.tracks)
-    save_camera(tmp_path / "c.json", case.camera)
-    assert main(["reconstruct", str(tmp_path / "t.json"), "--camera", str(tmp_path / "c.json"), "--height-m", "1.5",
-                 "-o", str(tmp_path / "m.json"), "--quiet"]) == 0
-    line = [x for x in capsys.readouterr().err.splitlines() if x.startswith("view: ")]
-    m = load_motion(tmp_path / "m.json")
+    _, m, line = _reconstruct_walk(tmp_path, capsys, "view: ", 300, 1.5, pitch_deg=20.0, rng=0)
     e = m.diagnostics["travel_elevation_deg"]
     assert e == pytest.approx(20.0, abs=1.5)
     assert len(line) == 1 and line[0] == view_line(m)
