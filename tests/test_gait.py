@@ -68,3 +68,19 @@ def test_walk_seen_from_the_front_swings_its_arms_the_right_way(monkeypatch):
     without = reconstruct(case.tracks, camera=case.camera, skeleton=case.skeleton, method="global")
     assert without.diagnostics["gait_coupling"]["applied"] is False
     assert arm_error(with_gait) < 0.6 * arm_error(without)
+
+
+def test_thigh_swing_is_read_about_the_worlds_vertical():
+    # a level camera (down = +y) and one looking down 20 deg; the body faces the camera (-z)
+    X = np.zeros((3, 16, 3))
+    for side, a in (("right", 0.3), ("left", -0.3)):            # right thigh 0.3 rad forward, left back
+        X[:, J[f"{side}_hip"]] = [0.1 if side == "right" else -0.1, 0.0, 4.0]
+        X[:, J[f"{side}_knee"]] = X[:, J[f"{side}_hip"]] + 0.4 * np.array([0.0, np.cos(a), -np.sin(a)])
+    fwd = np.tile([0.0, 0.0, -1.0], (3, 1))
+    np.testing.assert_allclose(gc.thigh_swing(X, fwd, np.array([0.0, 1.0, 0.0])), [[0.3, -0.3]] * 3, atol=1e-12)
+    # the same body seen from a camera 20 deg down: its points turned about the camera's x axis
+    e = np.radians(20.0)
+    R = np.array([[1, 0, 0], [0, np.cos(e), -np.sin(e)], [0, np.sin(e), np.cos(e)]])
+    down = R @ np.array([0.0, 1.0, 0.0])
+    np.testing.assert_allclose(down, [0.0, np.cos(e), np.sin(e)], atol=1e-12)
+    np.testing.assert_allclose(gc.thigh_swing(X @ R.T, fwd @ R.T, down), [[0.3, -0.3]] * 3, atol=1e-12)

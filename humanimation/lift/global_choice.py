@@ -42,7 +42,7 @@ from ..camera import Camera
 from ..skeleton import JOINT_NAMES, KEY_JOINTS, NUM_JOINTS, PARENTS, Skeleton
 from . import pose_prior
 from .expand import candidates_for, posture_costs
-from .limits import pelvis_frame, sagittal_angle, trunk_frame, twist_violation
+from .limits import sagittal_angle, trunk_frame, twist_violation
 from .viterbi import viterbi2
 
 ACCEL_SCALE_M_S2 = 20.0
@@ -107,7 +107,17 @@ LEG_LEVEL = 1
 #: sequence): 02 walk yaw 0 35.3 / 33.0 -> 26.9 / 24.4 mm, yaw 60 29.0 / 29.5 ->
 #: 25.7 / 26.1; the other clips do not walk (the dance's legs alternate, 0.14 m/s)
 #: and are unchanged; at 2 px the walk's thighs from the low-passed tracks do not
-#: alternate clearly enough (correlation +0.3) and nothing changes.
+#: alternate clearly enough (correlation +0.3) and nothing changes.  The thighs'
+#: swing is read about the world's vertical (:func:`thigh_swing`), not in the pelvis
+#: frame: under noise the pelvis frame tips back and forth, which moves both
+#: thighs' angles together and hides their antiphase (02 walk yaw 0, height only,
+#: 2 px: the choices' thighs correlate -0.15 in the pelvis frame, -0.60 about the
+#: vertical; the truth -0.94 / -0.88).  Measured (benchmarks/battery.py): the walk
+#: at yaw 0 47.7 -> 46.3 mm (right elbow on the wrong side in 42 -> 30 % of the
+#: choices' frames): level 51.3 -> 51.2, no camera 53.2 -> 52.8; but at 5 px the
+#: coupling now also applies to the walk at yaw 60, 47.8 -> 51.3 (5 px 62.9 -> 63.3);
+#: every other condition unchanged.  The arm's swing read the same way instead of
+#: in the trunk frame: the same numbers.
 GAIT_W = 1.0
 GAIT_SCALE_RAD = 10 * np.pi / 180
 GAIT_CORR = -0.3
@@ -123,15 +133,29 @@ def _sagittal(d, up, fwd):
     return sagittal_angle(d / np.linalg.norm(d, axis=-1, keepdims=True), up, fwd)
 
 
-def gait_thighs(X: np.ndarray, fps: float, trunk_forward: np.ndarray) -> tuple[np.ndarray | None, dict]:
+def thigh_swing(X: np.ndarray, forward: np.ndarray, down_cam: np.ndarray) -> np.ndarray:
+    """(N, 2) radians: each thigh's (right, left) angle from the world's down toward
+    ``forward`` (N, 3) made horizontal, in the plane they span.
+
+    X : (N, 16, 3) metres, camera frame; down_cam : (3,) unit, the world's down in the
+    camera frame ((0, cos e, sin e) for a camera looking down by e)."""
+    fh = forward - (forward @ down_cam)[:, None] * down_cam
+    fh = fh / np.linalg.norm(fh, axis=-1, keepdims=True)
+    d = np.stack([X[:, _J[f"{s}_knee"]] - X[:, _J[f"{s}_hip"]] for s in ("right", "left")], axis=1)
+    return np.arctan2(np.einsum("nsi,ni->ns", d, fh), d @ down_cam)
+
+
+def gait_thighs(X: np.ndarray, fps: float, trunk_forward: np.ndarray,
+                down_cam: np.ndarray = np.array([0.0, 1.0, 0.0])) -> tuple[np.ndarray | None, dict]:
     """Whether the body walks, and if so its thighs' swing.
 
     X : (N, 16, 3) metres, camera frame, with pelvis and legs placed;
-    trunk_forward : (N, 3) unit, the trunk's forward axis.
+    trunk_forward : (N, 3) unit, the trunk's forward axis; down_cam : (3,) unit, the
+    world's down in the camera frame (default: a level camera).
 
-    Returns ((N, 2) thigh sagittal angles (right, left) about their means,
-    radians, in the pelvis frame -- or None when the body does not walk;
-    and the numbers the decision was made on).
+    Returns ((N, 2) thigh swing angles (right, left) about their means, radians
+    (:func:`thigh_swing`) -- or None when the body does not walk; and the numbers
+    the decision was made on).
     """
     info = {"applied": False}
     if len(X) < GAIT_MIN_FRAMES:
@@ -140,8 +164,7 @@ def gait_thighs(X: np.ndarray, fps: float, trunk_forward: np.ndarray) -> tuple[n
     v = np.einsum("ni,ni->n", np.gradient(0.5 * (rh + lh), axis=0) * fps, trunk_forward)
     speed = float(np.nanmedian(v)) if np.isfinite(v).any() else float("nan")
     info["forward_speed_m_s"] = round(speed, 3) if np.isfinite(speed) else None
-    _, up, fwd = pelvis_frame(X)
-    h = np.stack([_sagittal(X[:, _J[f"{s}_knee"]] - X[:, _J[f"{s}_hip"]], up, fwd) for s in ("right", "left")], 1)
+    h = thigh_swing(X, trunk_forward, down_cam)
     ok = np.isfinite(h).all(axis=1)
     if ok.sum() < GAIT_MIN_FRAMES:
         return None, info
@@ -457,7 +480,8 @@ def lift_global(uv: np.ndarray, camera: Camera, skeleton: Skeleton, *, fps: floa
     for li, level in enumerate(GROUP_LEVELS):
         per_group = [_group_candidates(g, rays, X, L) for g in level]
         if ARM_LEVEL == li and GAIT_W > 0:        # the legs are placed: does the body walk?
-            thighs, gait_info = gait_thighs(X, fps, trunk_axes[:, :, 2])
+            e = np.radians(elevation_deg)
+            thighs, gait_info = gait_thighs(X, fps, trunk_axes[:, :, 2], np.array([0.0, np.cos(e), np.sin(e)]))
             for g, (cand, unary, _) in zip(level, per_group) if thighs is not None else ():
                 side = 0 if g[0] == _J["right_elbow"] else 1
                 shoulder = X[:, _J["right_shoulder" if side == 0 else "left_shoulder"]]
