@@ -117,8 +117,12 @@ LEG_LEVEL = 1
 #: choices' frames): level 51.3 -> 51.2, no camera 53.2 -> 52.8; but at 5 px the
 #: coupling now also applies to the walk at yaw 60, 47.8 -> 51.3 (5 px 62.9 -> 63.3);
 #: every other condition unchanged.  The arm's swing read the same way instead of
-#: in the trunk frame: the same numbers.
-GAIT_W = 1.0
+#: in the trunk frame: the same numbers.  Then the weight, 1 / 3 / 10 (battery, mm):
+#: level 51.2 / 50.8 / 50.6 (walk yaw 0 46.3 / 43.5 / 43.9), no camera 52.8 / 52.3 /
+#: 51.7, seed 1 50.6 / 50.5 / 50.5, 5 px 63.3 / 63.2 / 63.3, exact 2D 24.8 / 24.9 /
+#: 25.0, 30 fps 70.3 / 70.2 / 70.2, 20 % missing 52.2 / - / 52.0; the ASF/AMC clips,
+#: 20 deg down and --occlude unchanged at 3.
+GAIT_W = 3.0
 GAIT_SCALE_RAD = 10 * np.pi / 180
 GAIT_CORR = -0.3
 GAIT_SPEED_M_S = 0.5
