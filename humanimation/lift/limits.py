@@ -327,7 +327,7 @@ _PRIOR_PARENT = {"neck": "chest", "head": "neck", "abdomen": "chest", "right_hip
                  "right_knee": "right_hip", "left_knee": "left_hip"}
 #: Angles (degrees) around a neutral direction that cost nothing.
 _PRIOR_FREE_DEG = {"head": HEAD_FREE_DEG}
-#: An upper arm behind the trunk's frontal plane is scaled by this instead (degrees):
+#: An upper arm behind the trunk's frontal plane is scaled by ARM_BACK_SCALE_DEG instead (degrees):
 #: the shoulder flexes (forward) to 180 but extends (backward) only to about 60 (AAOS),
 #: and arms work in front of the body, so one swung back is rarer than one raised
 #: forward by as much.  The standing prior alone charged an arm raised 78 deg forward
@@ -341,9 +341,12 @@ _PRIOR_FREE_DEG = {"head": HEAD_FREE_DEG}
 #: 73.0 / 82.4 (zombie walk yaw 0 at 10 down 159.8 -> 107.8).  35 / 55: level 52.3 / 51.3,
 #: ASF/AMC 10 down 72.4 / 77.1.
 ARM_BACK_SCALE_DEG = 45.0
-_ARMS = (J["right_elbow"], J["left_elbow"])
+#: Scales (degrees) of the directions behind the trunk's frontal plane, where they differ.
+_PRIOR_BACK_SCALE_DEG = {"right_elbow": ARM_BACK_SCALE_DEG, "left_elbow": ARM_BACK_SCALE_DEG}
+#: joint -> (parent, unit neutral direction, scale, free angle, scale behind the frontal
+#: plane; radians)
 _PRIOR_BY_INDEX = {J[n]: (J[_PRIOR_PARENT[n]], np.asarray(v) / np.linalg.norm(v), s * _DEG,
-                          _PRIOR_FREE_DEG.get(n, 0.0) * _DEG)
+                          _PRIOR_FREE_DEG.get(n, 0.0) * _DEG, _PRIOR_BACK_SCALE_DEG.get(n, s) * _DEG)
                    for n, (v, s) in _PRIOR.items()}
 
 
@@ -382,10 +385,10 @@ def posture_cost(joint: int, cand_cam: np.ndarray, joints_cam: np.ndarray) -> np
     if forearm:
         f = _dot(_unit(cand_cam - X[..., _FOREARM_PRIOR[joint], :]), fwd)
         return FOREARM_W * np.square(np.maximum(0.0, -f - FOREARM_MARGIN) / FOREARM_SCALE)
-    parent, w, scale, free = _PRIOR_BY_INDEX[joint]
+    parent, w, scale, free, back_scale = _PRIOR_BY_INDEX[joint]
     neutral = w[0] * right + w[1] * up + w[2] * fwd
     d = _unit(cand_cam - X[..., parent, :])
     ang = np.arccos(np.clip(_dot(d, neutral), -1, 1))
-    if joint in _ARMS:
-        scale = np.where(_dot(d, fwd) < 0, ARM_BACK_SCALE_DEG * _DEG, scale)
+    if back_scale != scale:
+        scale = np.where(_dot(d, fwd) < 0, back_scale, scale)
     return np.square(np.maximum(ang - free, 0.0) / scale)

@@ -16,21 +16,12 @@ import numpy as np
 from ..camera import Camera
 from ..lift.global_choice import still_steps
 from ..skeleton import JOINT_INDEX as J
-from .runs import true_runs
+from .runs import long_runs
 from .tracks2d import torso_px
 
 #: A planted ankle stands still at least this long (seconds): at the top of a jump an
 #: ankle's image also stops, for a few hundredths of a second.
 PLANTED_MIN_S = 0.1
-
-
-def _long_runs(mask: np.ndarray, min_len: int) -> np.ndarray:
-    """(N,) bool: the True runs of ``mask`` (N,) at least ``min_len`` long."""
-    out = np.zeros_like(mask)
-    for a, b in true_runs(mask):
-        if b - a >= min_len:
-            out[a:b] = True
-    return out
 
 
 def planted_mask(uv: np.ndarray, X: np.ndarray, camera: Camera, fps: float) -> np.ndarray:
@@ -49,7 +40,7 @@ def planted_mask(uv: np.ndarray, X: np.ndarray, camera: Camera, fps: float) -> n
         still = still_steps(uv[:, j], depth_m, camera.focal_px, fps)
         out[1:, j] |= still
         out[:-1, j] |= still
-        out[:, j] = _long_runs(out[:, j], max(2, int(round(PLANTED_MIN_S * fps))))
+        out[:, j] = long_runs(out[:, j], max(2, int(round(PLANTED_MIN_S * fps))))
     return out
 
 

@@ -57,7 +57,7 @@ from scipy.ndimage import median_filter
 
 from ..lift.viterbi import viterbi2
 from ..skeleton import JOINT_INDEX, JOINT_NAMES, KEY_JOINTS, MIRROR_PAIRS, MIRROR_PARTS, PARENTS, ROOT_FIRST
-from .runs import true_runs
+from .runs import long_runs, true_runs
 
 #: Longest glitch found, seconds (the running median's half-window): about one
 #: frame at 30 fps, two at 60, four at 120.
@@ -129,10 +129,7 @@ def interpolate_gaps_with_parents(uv: np.ndarray, min_gap: int = 1) -> tuple[np.
     out, bad = interpolate_gaps(uv)
     for j in ROOT_FIRST[1:]:
         p = PARENTS[j]
-        long_gap = np.zeros(len(uv), bool)
-        for a, b in true_runs(bad[:, j]):
-            if b - a >= min_gap:
-                long_gap[a:b] = True
+        long_gap = long_runs(bad[:, j], min_gap)
         parent_placed = np.isfinite(out[:, p]).all(axis=-1)
         both = ~bad[:, j] & parent_placed
         if not long_gap.any() or not both.any():

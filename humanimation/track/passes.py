@@ -166,15 +166,20 @@ class TrackingPass:
                 self.alive[j] = False
                 self.hidden[j] = True
             self.predicted[j] = False
-        placed = np.isfinite(self.uv[:, 0])
-        if placed.any():
-            lengths = bone_lengths(self.uv)
-            fresh = np.isfinite(lengths)
-            self.key_lengths[fresh] = lengths[fresh]
-            self.body_px = max(self.body_px, body_size_px(self.uv))
-            torso = torso_height_px(self.uv)
-            if np.isfinite(torso):
-                self.key_torso_px = torso
+        if np.isfinite(self.uv[:, 0]).any():
+            self.take_key_geometry(self.uv)
+
+    def take_key_geometry(self, uv: np.ndarray) -> None:
+        """The keyframe's image geometry from points ``uv`` (16, 2) working px (NaN: not placed):
+        the bone lengths it has (the others kept), the body size (never smaller) and the torso's
+        height (kept where it has none), which the skeleton's checks measure against."""
+        lengths = bone_lengths(uv)
+        fresh = np.isfinite(lengths)
+        self.key_lengths[fresh] = lengths[fresh]
+        self.body_px = max(self.body_px, body_size_px(uv))
+        torso = torso_height_px(uv)
+        if np.isfinite(torso):
+            self.key_torso_px = torso
 
     def output(self) -> np.ndarray:
         """Current positions, shape (16, 2): seen or predicted; NaN where missing."""

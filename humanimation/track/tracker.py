@@ -31,7 +31,6 @@ from ..io.jsonio import write_json_atomic
 from ..io.tracks import Tracks
 from ..skeleton import NUM_JOINTS
 from .background import median_background, sample_indices
-from .constraints import body_size_px, bone_lengths, torso_height_px
 from .passes import LOST_CODES, STATUS, STATUS_NAMES, PassSettings, TrackingPass
 
 #: Frames taller or wider than this are downscaled for flow (by a power of two).
@@ -242,12 +241,7 @@ def _backward(segment, seg_start, uvk_w, uv, conf, status, opts: TrackOptions, s
     # joints the user placed there.
     start = np.where(np.isfinite(uvk_w), uvk_w, uv[t_end])
     bw.start(segment[-1], np.where(np.isfinite(uvk_w), uvk_w, np.nan))
-    full = bone_lengths(start)
-    bw.key_lengths = np.where(np.isfinite(full), full, bw.key_lengths)
-    torso = torso_height_px(start)
-    if np.isfinite(torso):
-        bw.key_torso_px = torso
-    bw.body_px = max(bw.body_px, body_size_px(start))
+    bw.take_key_geometry(start)
     agree_w = opts.agree_px * scale
     span = t_end - seg_start
     for i in range(len(segment) - 2, 0, -1):
