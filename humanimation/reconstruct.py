@@ -34,10 +34,13 @@ def _method_parameters(method: str) -> dict:
         return {}
     from .lift import global_choice as g
     from .lift import limits as lim
+    from .lift import planted as pl
     from .lift import pose_prior as pp
     out = {"accel_scale_m_s2": g.ACCEL_SCALE_M_S2, "limit_scale_rad": g.LIMIT_SCALE_RAD,
            "lengthen_scale": g.LENGTHEN_SCALE, "tilt_w": g.TILT_W, "tilt_deg": g.TILT_DEG,
-           "ankle_speed_m_s": g.ANKLE_SPEED_M_S, "planted_m_s": g.PLANTED_M_S,
+           "ankle_speed_m_s": pl.ANKLE_SPEED_M_S, "planted_m_s": pl.PLANTED_M_S,
+           "floor_w": pl.FLOOR_W, "floor_free_m": pl.FLOOR_FREE_M, "floor_scale_m": pl.FLOOR_SCALE_M,
+           "floor_percentile": pl.FLOOR_PERCENTILE,
            "forearm_w": lim.FOREARM_W, "head_forward_deg": lim.HEAD_FORWARD_DEG,
            "head_free_deg": lim.HEAD_FREE_DEG, "pose_prior_weight": pp.WEIGHT,
            "pose_prior_bandwidth": pp.BANDWIDTH, "pose_prior_tables": pp.PRIOR_PATH.name}

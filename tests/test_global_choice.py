@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 import humanimation.lift.global_choice as gc
-from humanimation.lift import pose_prior
+from humanimation.lift import planted, pose_prior
 from humanimation.calibrate.p3p import key_triangle_poses
 from humanimation.lift.expand import candidates_for, posture_costs
 from humanimation.lift.limits import twist_violation
@@ -159,9 +159,9 @@ def test_planted_ankles_weigh_only_frames_where_the_ankle_image_stands_still():
     cand = np.zeros((N, 4, 2, 3))
     cand[..., 1, 2] = np.arange(4)
     per_group = [(cand, None, None), (cand, None, None)]
-    Xv, w = gc._planted_ankles(level, per_group, uv, X, cam, fps, K=4)
+    Xv, w = planted.ankle_velocity_terms(level, per_group, uv, X, cam, fps, K=4)
     assert Xv.shape == (2, N, 4, 3) and np.all(Xv[..., 2] == np.arange(4))
-    full = 1.0 / (gc.ANKLE_SPEED_M_S / fps) ** 2
+    full = 1.0 / (planted.ANKLE_SPEED_M_S / fps) ** 2
     np.testing.assert_allclose(w[0], [full, full, 0, 0])                    # right: planted, then swinging
     np.testing.assert_allclose(w[1], full)                                  # left ankle still: planted throughout
 
@@ -180,7 +180,7 @@ def test_planted_feet_keep_the_hops_crouch(monkeypatch):
         m = reconstruct(case.tracks, camera=case.camera, skeleton=case.skeleton)
         return root_relative_mpjpe_mm(m.joints_cam, case.joints_cam)
     with_feet = err()
-    monkeypatch.setattr(gc, "ANKLE_SPEED_M_S", 0.0)
+    monkeypatch.setattr(planted, "ANKLE_SPEED_M_S", 0.0)
     without = err()
     assert with_feet < 35 and without > 60
 
@@ -205,3 +205,51 @@ def test_cross3_is_the_cross_product():
     a, b = rng.normal(size=(5, 4, 3)), rng.normal(size=(4, 3))
     np.testing.assert_allclose(cross3(a, b), np.cross(a, b), atol=1e-12)
     np.testing.assert_allclose(cross3(np.array([1.0, 0, 0]), np.array([0, 1.0, 0])), [0, 0, 1.0])
+
+
+def test_floor_costs_charge_a_planted_ankle_held_above_the_floor_of_the_first_choices():
+    from humanimation.camera import Camera
+    from humanimation.skeleton import JOINT_INDEX as J
+    N, fps = 20, 30.0
+    cam = Camera.from_focal(1000.0, (1280, 720))
+    uv = np.zeros((N, NUM_JOINTS, 2))
+    uv[10:, J["left_ankle"], 0] = 10.0 * np.arange(10)          # the left ankle swings from frame 10
+    X = np.full((N, NUM_JOINTS, 3), np.nan)
+    X[:, J["right_hip"]] = X[:, J["left_hip"]] = [0, 0, 4.0]
+    level = gc.GROUP_LEVELS[gc.LEG_LEVEL]
+    cand = np.zeros((N, 4, 2, 3))
+    cand[..., 2] = 4.0
+    cand[:, :, 1, 1] = [1.0, 0.8, 0.95, 0.7]      # the ankle candidates' heights: 1.0, 0.8, 0.95 and 0.7 m below the camera
+    per_group = [(cand, None, None), (cand, None, None)]
+    choice = np.zeros((2, N), dtype=int)           # the first choices stand on the floor, 1 m below the camera
+    down = np.array([0.0, 1.0, 0.0])
+    cost = planted.floor_costs(level, per_group, choice, uv, X, cam, fps, down, K=4)
+    assert cost.shape == (2, N, 4)
+    excess = np.maximum(0.0, np.array([0.0, 0.2, 0.05, 0.3]) - planted.FLOOR_FREE_M)
+    expected = planted.FLOOR_W * (excess / planted.FLOOR_SCALE_M) ** 2      # 0, 40, 0 (within the free 0.1 m), 160
+    np.testing.assert_allclose(cost[0], np.broadcast_to(expected, (N, 4)))   # right ankle planted throughout
+    np.testing.assert_allclose(cost[1, :10], np.broadcast_to(expected, (10, 4)))
+    assert np.all(cost[1, 11:] == 0)                                         # swinging: no floor
+    # too few planted ankle-frames to read a floor from
+    uv_moving = uv.copy()
+    uv_moving[:, [J["right_ankle"], J["left_ankle"]], 0] = 10.0 * np.arange(N)[:, None]
+    assert planted.floor_costs(level, per_group, choice, uv_moving, X, cam, fps, down, K=4) is None
+
+
+def test_a_still_foot_on_its_toes_is_not_taken_for_a_raised_leg(monkeypatch):
+    # the shared dance, exact 2D, yaw 0: from frame 660 the dancer stands on the right leg,
+    # the left foot resting behind on its toes, 10 cm up.  Without the floor the choices took
+    # the mirrored thigh, raised forward with the shank back, the ankle 35 cm up (measured:
+    # left knee 535 mm off in the camera frame, against 77 with the floor)
+    from humanimation.reconstruct import reconstruct
+    from humanimation.skeleton import JOINT_INDEX as J
+    X, fps = load_clip(shared_data_dir() / "mocap/cmu_05_06_dance.bvh")
+    case = synthesize(X, fps)
+
+    def knee_mm():
+        m = reconstruct(case.tracks, camera=case.camera, skeleton=case.skeleton, noise_px=0)
+        return 1000 * np.linalg.norm(m.joints_cam[660:, J["left_knee"]] - case.joints_cam[660:, J["left_knee"]],
+                                     axis=-1).mean()
+    with_floor = knee_mm()
+    monkeypatch.setattr(planted, "FLOOR_W", 0.0)
+    assert with_floor < 150 and knee_mm() > 400

@@ -21,8 +21,9 @@ with every choice made over the whole sequence instead of frame by frame.
    the trunk frame: :func:`_motion_state`), judged at about
    CHOICE_RATE_HZ; when the body walks, the arms also swing in antiphase
    with their own legs (:func:`gait_thighs`, ``GAIT_W``); an ankle whose
-   image stands still is planted, and a leg candidate moving it in depth
-   pays (``ANKLE_SPEED_M_S``).
+   image stands still is planted, and a leg candidate moving it in depth,
+   or holding it above the floor the first choices of the legs stand on,
+   pays (:mod:`.planted`; the legs are then chosen again).
 
 Costs are dimensionless: an acceleration is measured against
 ``ACCEL_SCALE_M_S2 * dt^2`` (noisy tracks are low-passed before, by the
@@ -40,7 +41,7 @@ import numpy as np
 from ..calibrate.p3p import key_triangle_poses
 from ..camera import Camera
 from ..skeleton import JOINT_NAMES, KEY_JOINTS, NUM_JOINTS, PARENTS, Skeleton
-from . import pose_prior
+from . import planted, pose_prior
 from .expand import candidates_for, posture_costs
 from .limits import sagittal_angle, trunk_frame, twist_violation
 from .viterbi import viterbi2
@@ -63,22 +64,6 @@ LENGTHEN_SCALE = 0.05
 #: at pitch 0, 52.9 / 61.8 at 20 down.
 TILT_W = 1.0
 TILT_DEG = 10.0
-#: Planted feet.  An ankle whose image stands still (it moves less than
-#: PLANTED_M_S, converted to pixels at the body's depth) is most likely on the
-#: ground, still in 3D too; a leg candidate whose ankle then moves in depth pays
-#: (speed / ANKLE_SPEED_M_S)^2 per frame (a velocity term of the dynamic
-#: programming on the ankle's camera-frame path, on those frames only).  The
-#: joint limits and the posture prior cannot tell a crouch (thighs toward the
-#: camera, knees bent 85 degrees) from straight legs leaning away; the feet
-#: can: in the crouch they stay put.  Measured (benchmarks/reconstruct.py, mean
-#: root-relative mm; without / with): exact 2D, exact lengths 31.6 / 27.8 (per
-#: case 17.4 24.6 61.9 79.8 25.4 20.9 14.8 7.6 -> 9.8 21.8 62.8 82.9 10.3 14.1 12.7
-#: 7.6); 2 px 47.9 / 46.6; height only 2 px 62.6 / 60.3; no camera 64.1 / 61.6;
-#: 20 % missing 66.1 / 66.9; 5 px 66.6 / 67.2; 20 deg down, height only 94.7 /
-#: 89.2.  Ungated (every frame), speed scale 1 m/s: the hops 25.4 -> 13.5 but the
-#: walk 17.4 -> 21.1; gate 0.3 / 0.5 m/s, scale 0.15-0.3: 46.6-47.4 at 2 px.
-ANKLE_SPEED_M_S = 0.3
-PLANTED_M_S = 0.2
 
 
 #: Joints whose near/far choices are made together, and the order of the groups
@@ -314,37 +299,6 @@ def _group_candidates(group, rays, X, L):
     return cand, unary, combos
 
 
-def still_steps(uv_joint: np.ndarray, depth_m: float, focal_px: float, fps: float) -> np.ndarray:
-    """(N - 1,) bool: the steps t -> t + 1 over which a point's image uv_joint (N, 2) pixels
-    moves less than PLANTED_M_S at depth_m metres (False where it is unseen)."""
-    speed_m_s = np.linalg.norm(np.diff(uv_joint, axis=0), axis=-1) * depth_m / focal_px * fps
-    return np.nan_to_num(speed_m_s, nan=np.inf) < PLANTED_M_S
-
-
-def _planted_ankles(level, per_group, uv, X, camera, fps, K):
-    """The velocity term of the legs' dynamic programming (``ANKLE_SPEED_M_S``).
-
-    level : the leg groups, each (knee, ankle); per_group : their (cand, unary, combos);
-    uv : (N, 16, 2) pixels; X : (N, 16, 3) metres, the pelvis placed; K : candidates per group.
-    Returns (B, N, K, 3) the ankles' camera-frame positions per candidate, and
-    (B, N - 1) the velocity weight per transition: 1 / (ANKLE_SPEED_M_S dt)^2 where
-    the ankle's image moves less than PLANTED_M_S at the hip's depth, else 0.
-    """
-    N = len(uv)
-    dt = 1.0 / fps
-    Xv = np.zeros((len(level), N, K, 3))
-    w_vel = np.zeros((len(level), N - 1))
-    for b, (g, (cand, _, _)) in enumerate(zip(level, per_group)):
-        knee, ankle = g
-        Xv[b, :, :cand.shape[1]] = cand[:, :, 1]
-        hip_z = X[:, PARENTS[knee], 2]
-        if not np.isfinite(hip_z).any():          # no hip placed anywhere: nothing to call planted
-            continue
-        planted = still_steps(uv[:, ankle], float(np.nanmedian(hip_z)), camera.focal_px, fps)
-        w_vel[b] = np.where(planted, 1.0 / (ANKLE_SPEED_M_S * dt) ** 2, 0.0)
-    return Xv, w_vel
-
-
 def _tilt_cost(tri_cam, elevation_deg: float = 0.0):
     """(N,) cost of key-triangle poses (N, 3, 3) (right shoulder, left shoulder, chest; metres,
     camera frame) whose top leans away from the camera (``TILT_W``) -- or, seen by a camera
@@ -505,9 +459,17 @@ def lift_global(uv: np.ndarray, camera: Camera, skeleton: Skeleton, *, fps: floa
                     allowed = combos[:, g.index(jj)] == c
                     Us[b, t, :C][~allowed] = np.inf
         Xv, w_vel = None, 0.0
-        if li == LEG_LEVEL and ANKLE_SPEED_M_S > 0:
-            Xv, w_vel = _planted_ankles(level, per_group, uv, X, camera, fps, K)
+        if li == LEG_LEVEL and planted.ANKLE_SPEED_M_S > 0:
+            Xv, w_vel = planted.ankle_velocity_terms(level, per_group, uv, X, camera, fps, K)
         choice = _coarse_to_fine(Xs, Us, w_acc, fps, Xv, w_vel, unary_exponent=LIMB_UNARY_EXPONENT)
+        if li == LEG_LEVEL and planted.FLOOR_W > 0:
+            # planted ankles on the floor the first choices stand on, then the legs again
+            e = np.radians(elevation_deg)
+            floor_cost = planted.floor_costs(level, per_group, choice, uv, X, camera, fps,
+                                             np.array([0.0, np.cos(e), np.sin(e)]), K)
+            if floor_cost is not None:
+                choice = _coarse_to_fine(Xs, Us + floor_cost, w_acc, fps, Xv, w_vel,
+                                         unary_exponent=LIMB_UNARY_EXPONENT)
         for b, (g, (cand, unary, combos)) in enumerate(zip(level, per_group)):
             k = choice[b]
             for i, j in enumerate(g):

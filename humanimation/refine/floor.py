@@ -14,7 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..camera import Camera
-from ..lift.global_choice import still_steps
+from ..lift.planted import still_steps
 from ..skeleton import JOINT_INDEX as J
 from .runs import long_runs
 from .tracks2d import torso_px
@@ -26,7 +26,7 @@ PLANTED_MIN_S = 0.1
 
 def planted_mask(uv: np.ndarray, X: np.ndarray, camera: Camera, fps: float) -> np.ndarray:
     """(N, 16) bool: the ankles whose image stands still (it moves less than
-    :data:`~humanimation.lift.global_choice.PLANTED_M_S` at the hips' median depth in X,
+    :data:`~humanimation.lift.planted.PLANTED_M_S` at the hips' median depth in X,
     (N, 16, 3) metres) from the frame before or to the frame after, for at least
     :data:`PLANTED_MIN_S` -- a foot on the floor.
     uv (N, 16, 2) pixels, NaN where unseen (never planted)."""
