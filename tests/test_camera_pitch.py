@@ -73,8 +73,8 @@ def test_tilt_cost_charges_only_a_top_leaning_away():
 def test_frontal_walk_seen_from_above_keeps_its_trunk_leaning_toward_the_camera(walk, monkeypatch):
     # measured (200 frames, 2 px, exact lengths): without the tilt prior (and the learned
     # pose prior, which alone keeps the true tilt in 69 % of these frames) the mirrored
-    # trunk (top away) is chosen in every frame, 187 mm; with it 23 mm, the true tilt in
-    # every frame
+    # trunk (top away) is chosen in every frame, 187 mm (137 since the legs' floor cost,
+    # session 19); with it 23 mm (19), the true tilt in every frame
     X, fps = walk
     case = synthesize(X, fps, pitch_deg=20, noise_px=2.0, rng=0)
     T = case.joints_cam
@@ -91,7 +91,7 @@ def test_frontal_walk_seen_from_above_keeps_its_trunk_leaning_toward_the_camera(
     without, toward0 = run()
     assert np.all((0.5 * (T[:, J["right_shoulder"]] + T[:, J["left_shoulder"]]) - T[:, J["chest"]])[:, 2] < 0)
     assert toward0 < 0.1 and toward > 0.95
-    assert with_prior < 40 and without > 150
+    assert with_prior < 40 and without > 100
 
 
 def test_with_an_elevation_the_tilt_cost_expects_the_top_toward_the_camera_by_it():
@@ -152,7 +152,8 @@ def _record_choice_elevations(monkeypatch) -> list:
 def test_the_choices_expect_the_elevation_the_travel_reads(long_walk, monkeypatch):
     # the frontal walk 20 deg down, only the height given (300 frames, 2 px): the trunk's
     # own lean reads -5 deg (level), and the mirrored trunk wins; the travel reads 19.1
-    # (measured 79.5 mm with it, 112.6 without)
+    # (measured 79.5 mm with it, 112.6 without; since the legs' floor cost, session 19, which
+    # takes its down from the reading too: 44.2 and 61.5)
     import humanimation.refine.pipeline as pipeline
     case = synthesize(long_walk.joints_world, long_walk.fps, pitch_deg=20.0, noise_px=2.0, rng=0)
     asked = _record_choice_elevations(monkeypatch)
@@ -167,7 +168,7 @@ def test_the_choices_expect_the_elevation_the_travel_reads(long_walk, monkeypatc
     m = reconstruct(case.tracks, camera=case.camera, height_m=long_walk.standing_height_m)
     without = root_relative_mpjpe_mm(m.joints_cam, case.joints_cam)
     assert m.diagnostics["travel_elevation_deg"] is None and set(asked) == {0.0}
-    assert with_reading < 90 and without > 100
+    assert with_reading < 50 and without > with_reading + 10
 
 
 def test_a_reading_below_level_is_taken_as_level(long_walk, monkeypatch):
