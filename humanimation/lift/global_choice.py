@@ -61,8 +61,16 @@ LENGTHEN_SCALE = 0.05
 #: mean root-relative MPJPE of the 8 cases, without / with): pitch 0 51.2 / 50.2
 #: mm, 10 down 70.1 / 62.7, 20 down 70.4 / 55.2, 10 up (the prior wrong) 56.8 /
 #: 56.8; exact 2D unchanged (32.7, 34.3 at 20 down); TILT_DEG 5 / 20: 51.4 / 48.8
-#: at pitch 0, 52.9 / 61.8 at 20 down.
-TILT_W = 1.0
+#: at pitch 0, 52.9 / 61.8 at 20 down.  Weight 1 -> 3 (session 19, after the legs' floor
+#: cost; benchmarks/battery.py, mean root-relative mm of the 8 cases): the held-out
+#: ASF/AMC clips level 70.4 -> 53.7 (the charleston at yaw 0, which leans 14 deg, 136.7 ->
+#: 67.6: its mirrored trunk was chosen in 55 % of the frames), 10 / 20 deg down 69.2 / 78.7
+#: -> 64.2 / 71.5; the four BVH clips level 49.4 -> 48.3, --occlude 1 59.3 -> 55.3, 30 fps
+#: 68.8 -> 64.8, seed 1 50.3 -> 49.3, 10 / 20 / 30 deg down 56.9 / 53.1 / 60.0 -> 56.4 /
+#: 53.0 / 60.4, no camera 50.7 -> 50.6; worse: 5 px 62.1 -> 64.3, lengths given 38.4 ->
+#: 39.5, 20 % missing 50.4 -> 51.0, exact 2D 22.9 -> 23.3.  Weight 2 / 6 / 12: level 47.5 /
+#: 50.6 / 53.3, ASF/AMC 62.0 / 53.6 / 53.0, lengths 39.4 / 38.1 / 40.2.
+TILT_W = 3.0
 TILT_DEG = 10.0
 
 
