@@ -50,10 +50,10 @@ PLANTED_M_S = 0.2
 #: yaw 0 70.6 / 54.5); lengths given 40.5 / 38.4; 20 % missing 52.2 / 50.4; noise seed 1
 #: 50.5 / 50.3; no camera 52.3 / 50.7; --occlude 1 60.8 / 59.3; 5 px 63.2 / 62.1; 10 / 20 /
 #: 30 deg down 58.5 / 58.5 / 66.9 -> 56.9 / 53.1 / 60.0; 30 fps 70.2 / 68.8; the held-out
-#: ASF/AMC clips level 71.0 / 70.4, 10 / 20 deg down 73.0 / 82.4 -> 69.2 / 78.7.  Weight 1 /
-#: 3 / 30 (free 0.05 m): level 50.3 / 50.4 / 49.4, 20 deg down 58.5 / 52.8 / 53.3; the floor
-#: relative to the hips' midpoint instead (a crouch lowers it): level 50.3, 20 down 56.9
-#: (weight 3, free 0.1); percentile 50 / 75 / 90: level 50.8 / 49.5 / 49.4.
+#: ASF/AMC clips level 71.0 / 70.4, 10 / 20 deg down 73.0 / 82.4 -> 69.2 / 78.7.  Read
+#: relative to the hips' midpoint instead (a crouch lowers it), free 0.05 m, weight 1 / 3:
+#: level 50.3 / 50.4, 20 deg down 58.5 / 52.8; here, weight 30: level 49.4, 20 down 53.3;
+#: percentile 50 / 75 / 90 (weight 10): level 50.8 / 49.5 / 49.4 (docs/methods.md, session 19).
 FLOOR_W = 10.0
 FLOOR_FREE_M = 0.1
 FLOOR_SCALE_M = 0.05
