@@ -159,7 +159,7 @@ def test_planted_ankles_weigh_only_frames_where_the_ankle_image_stands_still():
     cand = np.zeros((N, 4, 2, 3))
     cand[..., 1, 2] = np.arange(4)
     per_group = [(cand, None, None), (cand, None, None)]
-    Xv, w = planted.ankle_velocity_terms(level, per_group, uv, X, cam, fps, K=4)
+    Xv, w = planted.ankle_velocity_terms(per_group, planted.leg_still_steps(level, uv, X, cam, fps), fps, K=4)
     assert Xv.shape == (2, N, 4, 3) and np.all(Xv[..., 2] == np.arange(4))
     full = 1.0 / (planted.ANKLE_SPEED_M_S / fps) ** 2
     np.testing.assert_allclose(w[0], [full, full, 0, 0])                    # right: planted, then swinging
@@ -223,7 +223,7 @@ def test_floor_costs_charge_a_planted_ankle_held_above_the_floor_of_the_first_ch
     per_group = [(cand, None, None), (cand, None, None)]
     choice = np.zeros((2, N), dtype=int)           # the first choices stand on the floor, 1 m below the camera
     down = np.array([0.0, 1.0, 0.0])
-    cost = planted.floor_costs(level, per_group, choice, uv, X, cam, fps, down, K=4)
+    cost = planted.floor_costs(per_group, choice, planted.leg_still_steps(level, uv, X, cam, fps), down, K=4)
     assert cost.shape == (2, N, 4)
     excess = np.maximum(0.0, np.array([0.0, 0.2, 0.05, 0.3]) - planted.FLOOR_FREE_M)
     expected = planted.FLOOR_W * (excess / planted.FLOOR_SCALE_M) ** 2      # 0, 40, 0 (within the free 0.1 m), 160
@@ -233,7 +233,8 @@ def test_floor_costs_charge_a_planted_ankle_held_above_the_floor_of_the_first_ch
     # too few planted ankle-frames to read a floor from
     uv_moving = uv.copy()
     uv_moving[:, [J["right_ankle"], J["left_ankle"]], 0] = 10.0 * np.arange(N)[:, None]
-    assert planted.floor_costs(level, per_group, choice, uv_moving, X, cam, fps, down, K=4) is None
+    assert planted.floor_costs(per_group, choice, planted.leg_still_steps(level, uv_moving, X, cam, fps), down,
+                               K=4) is None
 
 
 def test_a_still_foot_on_its_toes_is_not_taken_for_a_raised_leg(monkeypatch):

@@ -467,14 +467,14 @@ def lift_global(uv: np.ndarray, camera: Camera, skeleton: Skeleton, *, fps: floa
                     allowed = combos[:, g.index(jj)] == c
                     Us[b, t, :C][~allowed] = np.inf
         Xv, w_vel = None, 0.0
+        still = planted.leg_still_steps(level, uv, X, camera, fps) if li == LEG_LEVEL else None
         if li == LEG_LEVEL and planted.ANKLE_SPEED_M_S > 0:
-            Xv, w_vel = planted.ankle_velocity_terms(level, per_group, uv, X, camera, fps, K)
+            Xv, w_vel = planted.ankle_velocity_terms(per_group, still, fps, K)
         choice = _coarse_to_fine(Xs, Us, w_acc, fps, Xv, w_vel, unary_exponent=LIMB_UNARY_EXPONENT)
         if li == LEG_LEVEL and planted.FLOOR_W > 0:
             # planted ankles on the floor the first choices stand on, then the legs again
             e = np.radians(elevation_deg)
-            floor_cost = planted.floor_costs(level, per_group, choice, uv, X, camera, fps,
-                                             np.array([0.0, np.cos(e), np.sin(e)]), K)
+            floor_cost = planted.floor_costs(per_group, choice, still, np.array([0.0, np.cos(e), np.sin(e)]), K)
             if floor_cost is not None:
                 choice = _coarse_to_fine(Xs, Us + floor_cost, w_acc, fps, Xv, w_vel,
                                          unary_exponent=LIMB_UNARY_EXPONENT)

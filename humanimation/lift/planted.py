@@ -69,65 +69,61 @@ def still_steps(uv_joint: np.ndarray, depth_m: float, focal_px: float, fps: floa
     return np.nan_to_num(speed_m_s, nan=np.inf) < PLANTED_M_S
 
 
-def still_frames(uv_joint: np.ndarray, depth_m: float, focal_px: float, fps: float) -> np.ndarray:
-    """(N,) bool: the frames from or to which the point's image stands still (:func:`still_steps`)."""
-    still = still_steps(uv_joint, depth_m, focal_px, fps)
-    out = np.zeros(len(uv_joint), dtype=bool)
-    out[1:] |= still
-    out[:-1] |= still
+def frames_of_steps(steps: np.ndarray) -> np.ndarray:
+    """(..., N) bool: the frames from or to which a step of ``steps`` (..., N - 1) bool is taken."""
+    out = np.zeros(steps.shape[:-1] + (steps.shape[-1] + 1,), dtype=bool)
+    out[..., 1:] |= steps
+    out[..., :-1] |= steps
     return out
 
 
-def ankle_velocity_terms(level, per_group, uv, X, camera: Camera, fps: float, K: int):
+def leg_still_steps(level, uv, X, camera: Camera, fps: float) -> np.ndarray:
+    """(B, N - 1) bool: per leg group of ``level`` (each (knee, ankle)), the steps over which
+    the ankle's image stands still (:func:`still_steps`) at its hip's median depth in X
+    (N, 16, 3) metres; all False for a leg whose hip is never placed.  uv (N, 16, 2) pixels."""
+    out = np.zeros((len(level), max(len(uv) - 1, 0)), dtype=bool)
+    for b, (knee, ankle) in enumerate(level):
+        hip_z = X[:, PARENTS[knee], 2]
+        if np.isfinite(hip_z).any():
+            out[b] = still_steps(uv[:, ankle], float(np.nanmedian(hip_z)), camera.focal_px, fps)
+    return out
+
+
+def ankle_velocity_terms(per_group, still: np.ndarray, fps: float, K: int):
     """The velocity term of the legs' dynamic programming (``ANKLE_SPEED_M_S``).
 
-    level : the leg groups, each (knee, ankle); per_group : their (cand, unary, combos);
-    uv : (N, 16, 2) pixels; X : (N, 16, 3) metres, the pelvis placed; K : candidates per group.
+    per_group : the leg groups' (cand, unary, combos); still : (B, N - 1) their ankles'
+    still steps (:func:`leg_still_steps`); K : candidates per group.
     Returns (B, N, K, 3) the ankles' camera-frame positions per candidate, and
-    (B, N - 1) the velocity weight per transition: 1 / (ANKLE_SPEED_M_S dt)^2 where
-    the ankle's image moves less than PLANTED_M_S at the hip's depth, else 0.
+    (B, N - 1) the velocity weight per transition: 1 / (ANKLE_SPEED_M_S dt)^2 on the
+    still steps, else 0.
     """
-    N = len(uv)
-    dt = 1.0 / fps
-    Xv = np.zeros((len(level), N, K, 3))
-    w_vel = np.zeros((len(level), N - 1))
-    for b, (g, (cand, _, _)) in enumerate(zip(level, per_group)):
-        knee, ankle = g
+    N = still.shape[1] + 1
+    Xv = np.zeros((len(per_group), N, K, 3))
+    for b, (cand, _, _) in enumerate(per_group):
         Xv[b, :, :cand.shape[1]] = cand[:, :, 1]
-        hip_z = X[:, PARENTS[knee], 2]
-        if not np.isfinite(hip_z).any():          # no hip placed anywhere: nothing to call planted
-            continue
-        still = still_steps(uv[:, ankle], float(np.nanmedian(hip_z)), camera.focal_px, fps)
-        w_vel[b] = np.where(still, 1.0 / (ANKLE_SPEED_M_S * dt) ** 2, 0.0)
-    return Xv, w_vel
+    return Xv, np.where(still, 1.0 / (ANKLE_SPEED_M_S / fps) ** 2, 0.0)
 
 
-def floor_costs(level, per_group, choice, uv, X, camera: Camera, fps: float,
-                down_cam: np.ndarray, K: int) -> np.ndarray | None:
+def floor_costs(per_group, choice, still: np.ndarray, down_cam: np.ndarray, K: int) -> np.ndarray | None:
     """(B, N, K) the floor cost of the legs' candidates (module docstring, 2.), or None
-    where no floor can be read (fewer than FLOOR_MIN_POINTS planted ankle-frames, or no
-    hips placed).
+    where no floor can be read (fewer than FLOOR_MIN_POINTS planted ankle-frames).
 
-    level, per_group, uv, X, K : as :func:`ankle_velocity_terms`; choice : (B, N) the
-    first choices (candidate index per leg and frame); down_cam : (3,) unit, the world's
-    down in the camera frame.
+    per_group, still, K : as :func:`ankle_velocity_terms`; choice : (B, N) the first
+    choices (candidate index per leg and frame); down_cam : (3,) unit, the world's down in
+    the camera frame.
     """
-    N = len(uv)
-    hips = X[:, [J["right_hip"], J["left_hip"]], 2]
-    if not np.isfinite(hips).any():
-        return None
-    depth_m = float(np.nanmedian(hips))
-    heights, still = [], []
-    for g, (cand, _, _) in zip(level, per_group):
-        heights.append(cand[:, :, 1] @ down_cam)                 # (N, C) metres below the camera
-        still.append(still_frames(uv[:, g[1]], depth_m, camera.focal_px, fps))
-    chosen = np.concatenate([h[np.arange(N), choice[b]][s] for b, (h, s) in enumerate(zip(heights, still))])
+    N = still.shape[1] + 1
+    planted = frames_of_steps(still)
+    heights = [cand[:, :, 1] @ down_cam for cand, _, _ in per_group]       # (N, C) metres below the camera
+    chosen = np.concatenate([h[np.arange(N), choice[b]][planted[b]] for b, h in enumerate(heights)])
     chosen = chosen[np.isfinite(chosen)]
     if chosen.size < FLOOR_MIN_POINTS:
         return None
     floor_m = float(np.percentile(chosen, FLOOR_PERCENTILE))
-    out = np.zeros((len(level), N, K))
-    for b, (h, s) in enumerate(zip(heights, still)):
+    out = np.zeros((len(per_group), N, K))
+    for b, h in enumerate(heights):
         excess = np.maximum(0.0, floor_m - h - FLOOR_FREE_M)
-        out[b, :, :h.shape[1]] = np.where(s[:, None], np.nan_to_num(FLOOR_W * np.square(excess / FLOOR_SCALE_M)), 0.0)
+        out[b, :, :h.shape[1]] = np.where(planted[b][:, None],
+                                          np.nan_to_num(FLOOR_W * np.square(excess / FLOOR_SCALE_M)), 0.0)
     return out

@@ -14,7 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..camera import Camera
-from ..lift.planted import still_steps
+from ..lift.planted import frames_of_steps, still_steps
 from ..skeleton import JOINT_INDEX as J
 from .runs import long_runs
 from .tracks2d import torso_px
@@ -37,10 +37,8 @@ def planted_mask(uv: np.ndarray, X: np.ndarray, camera: Camera, fps: float) -> n
     depth_m = float(np.nanmedian(X[:, [J["right_hip"], J["left_hip"]], 2]))
     for name in ("right_ankle", "left_ankle"):
         j = J[name]
-        still = still_steps(uv[:, j], depth_m, camera.focal_px, fps)
-        out[1:, j] |= still
-        out[:-1, j] |= still
-        out[:, j] = long_runs(out[:, j], max(2, int(round(PLANTED_MIN_S * fps))))
+        still = frames_of_steps(still_steps(uv[:, j], depth_m, camera.focal_px, fps))
+        out[:, j] = long_runs(still, max(2, int(round(PLANTED_MIN_S * fps))))
     return out
 
 
