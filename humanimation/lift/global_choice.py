@@ -130,6 +130,13 @@ def _sagittal(d, up, fwd):
     return sagittal_angle(d / np.linalg.norm(d, axis=-1, keepdims=True), up, fwd)
 
 
+def world_down_cam(elevation_deg: float) -> np.ndarray:
+    """(3,) unit: the world's down in the camera frame of an unrolled camera that looks
+    down by ``elevation_deg`` degrees (0: level, (0, 1, 0))."""
+    e = np.radians(elevation_deg)
+    return np.array([0.0, np.cos(e), np.sin(e)])
+
+
 def thigh_swing(X: np.ndarray, forward: np.ndarray, down_cam: np.ndarray) -> np.ndarray:
     """(N, 2) radians: each thigh's (right, left) angle from the world's down toward
     ``forward`` (N, 3) made horizontal, in the plane they span.
@@ -442,12 +449,12 @@ def lift_global(uv: np.ndarray, camera: Camera, skeleton: Skeleton, *, fps: floa
     overrides = overrides or {}
     decisions = {}
     trunk_axes = np.stack(trunk_frame(X), axis=-1)
+    down_cam = world_down_cam(elevation_deg)          # the gait's and the floor's vertical
     gait_info = {"applied": False}
     for li, level in enumerate(GROUP_LEVELS):
         per_group = [_group_candidates(g, rays, X, L) for g in level]
         if ARM_LEVEL == li and GAIT_W > 0:        # the legs are placed: does the body walk?
-            e = np.radians(elevation_deg)
-            thighs, gait_info = gait_thighs(X, fps, trunk_axes[:, :, 2], np.array([0.0, np.cos(e), np.sin(e)]))
+            thighs, gait_info = gait_thighs(X, fps, trunk_axes[:, :, 2], down_cam)
             for g, (cand, unary, _) in zip(level, per_group) if thighs is not None else ():
                 side = 0 if g[0] == _J["right_elbow"] else 1
                 shoulder = X[:, _J["right_shoulder" if side == 0 else "left_shoulder"]]
@@ -473,8 +480,7 @@ def lift_global(uv: np.ndarray, camera: Camera, skeleton: Skeleton, *, fps: floa
         choice = _coarse_to_fine(Xs, Us, w_acc, fps, Xv, w_vel, unary_exponent=LIMB_UNARY_EXPONENT)
         if li == LEG_LEVEL and planted.FLOOR_W > 0:
             # planted ankles on the floor the first choices stand on, then the legs again
-            e = np.radians(elevation_deg)
-            floor_cost = planted.floor_costs(per_group, choice, still, np.array([0.0, np.cos(e), np.sin(e)]), K)
+            floor_cost = planted.floor_costs(per_group, choice, still, down_cam, K)
             if floor_cost is not None:
                 choice = _coarse_to_fine(Xs, Us + floor_cost, w_acc, fps, Xv, w_vel,
                                          unary_exponent=LIMB_UNARY_EXPONENT)
