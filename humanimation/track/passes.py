@@ -21,6 +21,8 @@ from .constraints import SkeletonLimits, body_size_px, bone_lengths, check_step,
 from .flow import FlowSettings, lk_forward_backward
 from . import regions
 from .regions import RegionSettings
+from . import silhouette
+from .silhouette import SilhouetteSettings
 
 #: Status codes of a joint in a frame, stored in the tracks file by name.
 STATUS_NAMES: tuple[str, ...] = (
@@ -105,6 +107,13 @@ class PassSettings:
     background: BackgroundSettings = field(default_factory=BackgroundSettings)
     regions: RegionSettings = field(default_factory=RegionSettings)
     min_limb_frac: float = 0.85
+    silhouette: SilhouetteSettings = field(default_factory=SilhouetteSettings)
+
+
+#: The limb ends looked for on the silhouette (:mod:`.silhouette`) when lost: wrists and ankles.
+SILHOUETTE_JOINTS = frozenset(j for j in range(NUM_JOINTS)
+                              if PARENTS[j] >= 0 and any(PARENTS[j] == c for _, c in LIMB_BONES)
+                              and any(j == c for _, c in LIMB_BONES))
 
 
 class TrackingPass:
@@ -130,13 +139,19 @@ class TrackingPass:
         self.img = None
         self.lost_frames = np.zeros(NUM_JOINTS, int)
         self.predicted = np.zeros(NUM_JOINTS, bool)
-        #: the model, used by the parts' foreground test; ``background``: by the background check
-        self.background_model = background
-        self.background = background if settings.background.enabled else None
+        self.set_background(background)
         self.bg_score = np.full(NUM_JOINTS, np.nan)
         self.key_score = np.full(NUM_JOINTS, np.nan)
         #: per limb bone (index into LIMB_BONES): its band's patch when its lower joint was last seen
         self.band_patches: dict[int, np.ndarray] = {}
+
+    def set_background(self, background: np.ndarray | None) -> None:
+        """Take the static background model, (H, W) uint8 at working scale, or None."""
+        #: the model, used by the parts' foreground test and the silhouette; ``background``: by
+        #: the background check
+        self.background_model = background
+        self.background = background if self.s.background.enabled else None
+        self._bg_blurred = None if background is None else silhouette.blurred(background)
 
     def _on_background(self, j: int, img: np.ndarray, uv: np.ndarray) -> bool:
         """Whether joint ``j`` at ``uv`` (working px) looks like the background model there; records the scores."""
@@ -276,6 +291,7 @@ class TrackingPass:
         #    they are searched for (not when occluded this frame: the occluder
         #    is in the way).
         lost = ~alive & ~self.hidden & np.isfinite(self.uv[:, 0])
+        fg_cache: list = []
         for j in ROOT_FIRST:
             if not lost[j]:
                 continue
@@ -288,20 +304,15 @@ class TrackingPass:
                     self.uv[j] += np.mean([self.uv[k] - uv_prev[k] for k in nb], axis=0)
             self._keep_in_reach(j)
             self.vel[j] = 0
-            if self.templates.key[j] is None or status[j] == STATUS["lost_appearance"]:
-                continue
-            radius = max(int(round(s.recover_frac * self.body_px)), s.flow.win_px)
-            # the best match over the keyframe template and the album's looks (flat ones score NaN)
-            hits = [h for h in (search(img, t, self.uv[j], radius) for t in self.templates.looks(j)) if np.isfinite(h[1])]
-            found, best = max(hits, key=lambda h: h[1]) if hits else (np.full(2, np.nan), float("nan"))
-            if np.isfinite(best) and best >= s.recover_ncc and not self._on_background(j, img, found):
-                self.uv[j] = found
+            occluded = status[j] == STATUS["lost_appearance"]
+            if self.templates.key[j] is not None and not occluded and self._found_by_template(j, img, conf):
                 alive[j] = True
                 status[j] = STATUS["recovered"]
-                if s.album_size > 0:
-                    # re-acquired, maybe by an album look: the recent template takes the look it has now
-                    self.templates.update_recent(j, img, found)
-                conf[j] = 0.7 * best
+            elif (not occluded or s.silhouette.when_occluded) and self._found_on_silhouette(j, img, uv_prev, alive,
+                                                                                            fg_cache):
+                alive[j] = True
+                status[j] = STATUS["recovered"]
+                conf[j] = s.silhouette.confidence
         self.lost_frames = np.where(alive, 0, self.lost_frames + 1)
         predicted = ~alive & ~self.hidden & np.isfinite(self.uv[:, 0]) & (self.lost_frames <= s.predict_frames)
         conf[predicted] = s.predict_conf * (1 - self.lost_frames[predicted] / (s.predict_frames + 1))
@@ -315,6 +326,49 @@ class TrackingPass:
                                regions.fit_parts(corners, part_p1, part_fb, s.regions))
             self._keep_limbs_long()
         return self.output(), conf, status
+
+    def _found_by_template(self, j: int, img: np.ndarray, conf: np.ndarray) -> bool:
+        """Search for lost joint ``j`` around its predicted place with its keyframe template and
+        album looks; when one matches at ``recover_ncc`` (and not on the background), move it
+        there, set its confidence and return True."""
+        s = self.s
+        radius = max(int(round(s.recover_frac * self.body_px)), s.flow.win_px)
+        # the best match over the keyframe template and the album's looks (flat ones score NaN)
+        hits = [h for h in (search(img, t, self.uv[j], radius) for t in self.templates.looks(j)) if np.isfinite(h[1])]
+        found, best = max(hits, key=lambda h: h[1]) if hits else (np.full(2, np.nan), float("nan"))
+        if not (np.isfinite(best) and best >= s.recover_ncc) or self._on_background(j, img, found):
+            return False
+        self.uv[j] = found
+        if s.album_size > 0:
+            # re-acquired, maybe by an album look: the recent template takes the look it has now
+            self.templates.update_recent(j, img, found)
+        conf[j] = 0.7 * best
+        return True
+
+    def _found_on_silhouette(self, j: int, img: np.ndarray, uv_prev: np.ndarray, alive: np.ndarray,
+                             fg_cache: list) -> bool:
+        """Look for lost limb end ``j`` on the silhouette (:mod:`.silhouette`) about its seen parent;
+        when found (and not on the background), move it there and return True.  ``fg_cache``
+        holds this frame's foreground mask once made."""
+        ss = self.s.silhouette
+        par = PARENTS[j]
+        if not ss.enabled or self._bg_blurred is None or j not in SILHOUETTE_JOINTS or not alive[par]:
+            return False
+        key_len = self.key_lengths[_BONE_OF[j]]
+        vec = uv_prev[j] - uv_prev[par]
+        n = float(np.hypot(*vec))
+        if not (np.isfinite(key_len) and np.isfinite(n) and n > 0):
+            return False
+        vec = vec * (np.clip(n, ss.min_length_frac * key_len, ss.max_length_frac * key_len) / n)
+        if not fg_cache:
+            fg_cache.append(silhouette.foreground_mask(img, self._bg_blurred, ss))
+        torso = regions.torso_polygon(self.uv, 1.0)
+        found = silhouette.find_limb_end(fg_cache[0], self.uv[par], vec, ss, torso)
+        if found is None or self._on_background(j, img, found):
+            return False
+        self.uv[j] = found
+        self.templates.update_recent(j, img, found)
+        return True
 
     def _keep_limbs_long(self) -> None:
         """Push each limb bone's lower joint out to ``min_limb_frac`` x the bone's keyframe

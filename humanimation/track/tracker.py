@@ -144,6 +144,12 @@ def background_model(frame_at: Callable[[int], np.ndarray], n_frames: int, scale
     return median_background([_work_image(frame_at(int(t)), scale) for t in sample_indices(n_frames)])
 
 
+def uses_background(settings: PassSettings) -> bool:
+    """Whether a pass with ``settings`` uses the background model: the background check, the
+    silhouette (:mod:`.silhouette`) or the parts' foreground test (:mod:`.regions`)."""
+    return settings.background.enabled or settings.silhouette.enabled or settings.regions.enabled
+
+
 def track(frames, annotations: Annotations, *, n_frames: int, image_size: tuple[int, int], fps: float,
           options: TrackOptions | None = None, progress: bool = True,
           background: np.ndarray | None = None) -> TrackResult:
@@ -163,7 +169,8 @@ def track(frames, annotations: Annotations, *, n_frames: int, image_size: tuple[
     progress : show a tqdm progress bar
     background : static background model, working scale, (H, W) uint8
         (:func:`background_model`); None: built from ``frames`` if it is a
-        sequence, else no background check
+        sequence (and something uses it: :func:`uses_background`), else no
+        background check, no silhouette, parts without the foreground test
 
     Returns
     -------
@@ -186,9 +193,9 @@ def track(frames, annotations: Annotations, *, n_frames: int, image_size: tuple[
     segment: list[np.ndarray] = []   # working images since the last keyframe, kept for the backward pass
     seg_start = 0
     t0, c0 = time.perf_counter(), time.process_time()
-    if background is None and opts.passes.background.enabled and isinstance(frames, Sequence) and len(frames):
+    if background is None and uses_background(opts.passes) and isinstance(frames, Sequence) and len(frames):
         background = background_model(frames.__getitem__, min(n_frames, len(frames)), scale)
-    fwd.background = background if opts.passes.background.enabled else None
+    fwd.set_background(background)
     count = 0
     with tqdm(total=n_frames, desc="tracking", unit="frame", disable=not progress, leave=False) as bar:
         for t, frame in enumerate(frames):
@@ -279,7 +286,7 @@ def track_source(source, annotations: Annotations, *, options: TrackOptions | No
                          f"last frame {source.n_frames - 1}")
     opts = options or TrackOptions()
     background = None
-    if opts.passes.background.enabled:
+    if uses_background(opts.passes):
         scale = opts.flow_scale or auto_flow_scale(source.image_size)
         if not (0 < scale <= 1):
             raise InputError(f"flow scale must be in (0, 1], got {scale}")
