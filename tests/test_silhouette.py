@@ -52,6 +52,10 @@ def test_no_end_beyond_the_turn_limit_off_the_mask_or_over_the_torso():
     assert find_limb_end(fg, parent, np.array([25.0, 0.0]), S) is not None
     assert find_limb_end(fg, parent, np.array([25.0, 0.0]), S, torso) is None   # over the torso: says nothing
     assert find_limb_end(fg, np.array([np.nan, 1.0]), np.array([25.0, 0.0]), S) is None
+    blur = fg.copy()
+    blur[:120] = True                                   # 60 % of the image: not a silhouette
+    assert find_limb_end(blur, parent, np.array([25.0, 0.0]), S) is None
+    assert find_limb_end(blur, parent, np.array([25.0, 0.0]), SilhouetteSettings(max_fg_frac=0.7)) is not None
 
 
 def test_holes_up_to_max_gap_samples_are_bridged():

@@ -5,7 +5,8 @@ A pass holds, per joint, a working-scale position, whether it is seen
 runs Lucas-Kanade forward and backward, verifies appearance against the
 templates, applies the skeleton's 2D constraints, and tries to re-acquire
 lost joints by template search near where their neighbours say they
-should be.  Everything here is in working-scale pixels.
+should be, and lost wrists and ankles on the person's silhouette
+(:mod:`.silhouette`).  Everything here is in working-scale pixels.
 """
 
 from __future__ import annotations
@@ -28,7 +29,7 @@ from .silhouette import SilhouetteSettings
 STATUS_NAMES: tuple[str, ...] = (
     "tracked",          # followed from the previous frame, checks passed
     "keyframe",         # placed by the user on this frame
-    "recovered",        # lost before, found again by template search
+    "recovered",        # lost before, found again by template search or on the silhouette
     "blended",          # forward and backward passes agreed and were averaged
     "lost_flow",        # Lucas-Kanade failed or the forward-backward error was too large
     "lost_appearance",  # the patch no longer looks like the joint's templates (occlusion)
@@ -110,7 +111,9 @@ class PassSettings:
     silhouette: SilhouetteSettings = field(default_factory=SilhouetteSettings)
 
 
-#: The limb ends looked for on the silhouette (:mod:`.silhouette`) when lost: wrists and ankles.
+#: The limb ends looked for on the silhouette (:mod:`.silhouette`) when lost: wrists and ankles
+#: (with the elbows and knees too, the Pose2Sim cam01's elbows went astray from a wrong shoulder:
+#: docs/tracking.md, session 20).
 SILHOUETTE_JOINTS = frozenset(j for j in range(NUM_JOINTS)
                               if PARENTS[j] >= 0 and any(PARENTS[j] == c for _, c in LIMB_BONES)
                               and any(j == c for _, c in LIMB_BONES))

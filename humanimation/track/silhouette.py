@@ -4,10 +4,17 @@ With a still camera the person is what differs from the background model
 (:mod:`.background`): a foreground mask.  A wrist or ankle whose window lost
 it (bare skin, a fast swing) still sits at the end of a band of foreground
 that starts at its parent: the forearm, the shank.  So, when the parent is
-seen, the bone is swung about the parent from its last image direction, and
-the nearest direction along which the mask covers the whole bone (its last
-image length) gives the joint's place -- unless that bone lies over the
-torso, where the mask is full in every direction and says nothing.
+seen, the bone is swung about the parent from its last image direction; of
+the directions along which the mask covers the whole bone (its last image
+length), the span nearest the last direction is the limb, and its middle
+gives the joint's place -- unless that bone lies over the torso, where the
+mask is full in every direction and says nothing.
+
+Measured on the Pose2Sim clips (docs/tracking.md, session 20; mean of 8 frame-0
+annotations, 3D root-relative mm after ``reconstruct``): cam01 185.5 -> 179.9,
+cam02 209.6 -> 168.9, limb points missing 28.9 -> 24.9 % and 18.5 -> 9.6 %; the
+2D median and 90th percentile of the points given rise a little (cam02 15.9 / 70
+-> 16.7 / 69 px), and found points lie 15-40 px from the reference.
 
 Everything here is in working-scale pixels; images are grey (H, W) uint8.
 """
@@ -35,6 +42,8 @@ class SilhouetteSettings:
     min_length_frac, max_length_frac : the bone's last image length is held within
         these fractions of its keyframe length
     confidence : the confidence a joint found this way gets
+    max_fg_frac : a mask covering more of the image than this is not a person's silhouette
+        (a moving camera, whose background model is a blur; a light switched on): no search
     when_occluded : look also in a frame where the joint was lost because its window stopped
         looking like it (the template search is not run then: an occluder is in the way)
     """
@@ -48,6 +57,7 @@ class SilhouetteSettings:
     min_length_frac: float = 0.6
     max_length_frac: float = 1.1
     confidence: float = 0.5
+    max_fg_frac: float = 0.35
     when_occluded: bool = True
 
 
@@ -88,6 +98,8 @@ def find_limb_end(fg: np.ndarray, parent_uv: np.ndarray, last_vec: np.ndarray, s
     length = float(np.hypot(*last_vec))
     if not (np.all(np.isfinite(parent_uv)) and np.isfinite(length) and length > 2.0):
         return None
+    if fg.mean() > s.max_fg_frac:
+        return None                                   # not a silhouette
     h, w = fg.shape
     a0 = float(np.arctan2(last_vec[1], last_vec[0]))
     steps = int(s.max_turn_deg // s.step_deg)
