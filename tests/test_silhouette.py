@@ -106,22 +106,3 @@ def test_a_pass_finds_a_lost_wrist_on_the_silhouette_and_not_without_it():
             assert np.linalg.norm(tp.uv[wrist] - uv1[wrist]) < max(elbow_slip, 1.0) + 1.0
         else:
             assert status[wrist] != STATUS["recovered"] or np.linalg.norm(tp.uv[wrist] - uv1[wrist]) > 10.0
-
-
-def test_a_lost_middle_joint_is_placed_on_both_circles_where_the_mask_covers_both_bones():
-    from humanimation.track.silhouette import find_limb_middle
-    fg = np.zeros((200, 200), np.uint8)
-    shoulder, elbow, wrist = np.array([100.0, 100.0]), np.array([130.0, 100.0]), np.array([130.0, 130.0])
-    cv2.polylines(fg, [np.array([shoulder, elbow, wrist], np.int32)], False, 1, 5)
-    fg = fg > 0
-    # the mirrored place (100, 130) is nearer the prediction, but no arm lies there
-    found = find_limb_middle(fg, shoulder, wrist, 30.0, 30.0, np.array([104.0, 126.0]), S)
-    assert found is not None and np.linalg.norm(found - elbow) < 1e-6
-    # stretched farther than the lengths reach: on the line between, at the lengths' ratio
-    fg2, _ = _bar_mask(shoulder, 0.0, 80.0)
-    found = find_limb_middle(fg2, shoulder, shoulder + [80.0, 0.0], 30.0, 10.0, np.array([120.0, 110.0]), S)
-    assert found is not None and np.allclose(found, [160.0, 100.0])
-    # nothing covered, or the bones over the torso: None
-    assert find_limb_middle(np.zeros_like(fg), shoulder, wrist, 30.0, 30.0, elbow, S) is None
-    torso = np.array([[95.0, 90.0], [140.0, 90.0], [140.0, 140.0], [95.0, 140.0]])
-    assert find_limb_middle(fg, shoulder, wrist, 30.0, 30.0, elbow, S, torso) is None

@@ -118,10 +118,6 @@ SILHOUETTE_JOINTS = frozenset(j for j in range(NUM_JOINTS)
                               if PARENTS[j] >= 0 and any(PARENTS[j] == c for _, c in LIMB_BONES)
                               and any(j == c for _, c in LIMB_BONES))
 
-#: ... and, with ``SilhouetteSettings.middles``, the elbows and knees between their seen
-#: neighbours: {elbow or knee: the limb end below it}.
-SILHOUETTE_MIDDLES = {PARENTS[j]: j for j in SILHOUETTE_JOINTS}
-
 
 class TrackingPass:
     """State of one pass; see the module docstring.
@@ -354,52 +350,28 @@ class TrackingPass:
 
     def _found_on_silhouette(self, j: int, img: np.ndarray, uv_prev: np.ndarray, alive: np.ndarray,
                              fg_cache: list) -> bool:
-        """Look for lost joint ``j`` on the silhouette (:mod:`.silhouette`): a wrist or ankle about
-        its seen parent, an elbow or knee between its seen neighbours.  When found (and not on
-        the background), move it there and return True.  ``fg_cache`` holds this frame's
-        foreground mask once made."""
+        """Look for lost limb end ``j`` on the silhouette (:mod:`.silhouette`) about its seen parent;
+        when found (and not on the background), move it there and return True.  ``fg_cache``
+        holds this frame's foreground mask once made."""
         ss = self.s.silhouette
         par = PARENTS[j]
-        if not ss.enabled or self._bg_blurred is None or not alive[par]:
+        if not ss.enabled or self._bg_blurred is None or j not in SILHOUETTE_JOINTS or not alive[par]:
             return False
-        child = SILHOUETTE_MIDDLES.get(j)
-        if j in SILHOUETTE_JOINTS:
-            vec = self._image_bone(j, uv_prev[j] - uv_prev[par])
-            if vec is None:
-                return False
-            found = silhouette.find_limb_end(self._mask(img, fg_cache), self.uv[par], vec, ss,
-                                             regions.torso_polygon(self.uv, 1.0))
-        elif child is not None and ss.middles and alive[child]:
-            upper = self._image_bone(j, uv_prev[j] - uv_prev[par])
-            lower = self._image_bone(child, uv_prev[child] - uv_prev[j])
-            if upper is None or lower is None:
-                return False
-            found = silhouette.find_limb_middle(self._mask(img, fg_cache), self.uv[par], self.uv[child],
-                                                float(np.hypot(*upper)), float(np.hypot(*lower)), self.uv[j], ss,
-                                                regions.torso_polygon(self.uv, 1.0))
-        else:
+        key_len = self.key_lengths[_BONE_OF[j]]
+        vec = uv_prev[j] - uv_prev[par]
+        n = float(np.hypot(*vec))
+        if not (np.isfinite(key_len) and np.isfinite(n) and n > 0):
             return False
+        vec = vec * (np.clip(n, ss.min_length_frac * key_len, ss.max_length_frac * key_len) / n)
+        if not fg_cache:
+            fg_cache.append(silhouette.foreground_mask(img, self._bg_blurred, ss))
+        torso = regions.torso_polygon(self.uv, 1.0)
+        found = silhouette.find_limb_end(fg_cache[0], self.uv[par], vec, ss, torso)
         if found is None or self._on_background(j, img, found):
             return False
         self.uv[j] = found
         self.templates.update_recent(j, img, found)
         return True
-
-    def _image_bone(self, j: int, vec: np.ndarray) -> np.ndarray | None:
-        """The image vector ``vec`` of the bone ending at ``j``, its length held within the
-        silhouette's ``min_length_frac``-``max_length_frac`` x its keyframe length; None if unknown."""
-        ss = self.s.silhouette
-        key_len = self.key_lengths[_BONE_OF[j]]
-        n = float(np.hypot(*vec))
-        if not (np.isfinite(key_len) and np.isfinite(n) and n > 0):
-            return None
-        return vec * (np.clip(n, ss.min_length_frac * key_len, ss.max_length_frac * key_len) / n)
-
-    def _mask(self, img: np.ndarray, fg_cache: list) -> np.ndarray:
-        """This frame's foreground mask (:func:`.silhouette.foreground_mask`), made once."""
-        if not fg_cache:
-            fg_cache.append(silhouette.foreground_mask(img, self._bg_blurred, self.s.silhouette))
-        return fg_cache[0]
 
     def _keep_limbs_long(self) -> None:
         """Push each limb bone's lower joint out to ``min_limb_frac`` x the bone's keyframe

@@ -8,10 +8,7 @@ seen, the bone is swung about the parent from its last image direction; of
 the directions along which the mask covers the whole bone (its last image
 length), the span nearest the last direction is the limb, and its middle
 gives the joint's place -- unless that bone lies over the torso, where the
-mask is full in every direction and says nothing.  A lost elbow or knee
-whose two neighbours are seen lies where the circles of its two bones' image
-lengths about them meet (two places, mirrored about the line between the
-neighbours): the one nearer its prediction whose two bones the mask covers.
+mask is full in every direction and says nothing.
 
 Measured on the Pose2Sim clips (docs/tracking.md, session 20; mean of 8 frame-0
 annotations, 3D root-relative mm after ``reconstruct``): cam01 185.5 -> 179.9,
@@ -47,8 +44,6 @@ class SilhouetteSettings:
     confidence : the confidence a joint found this way gets
     max_fg_frac : a mask covering more of the image than this is not a person's silhouette
         (a moving camera, whose background model is a blur; a light switched on): no search
-    middles : also place a lost elbow or knee between its seen neighbours
-        (:func:`find_limb_middle`)
     when_occluded : look also in a frame where the joint was lost because its window stopped
         looking like it (the template search is not run then: an occluder is in the way)
     """
@@ -63,7 +58,6 @@ class SilhouetteSettings:
     max_length_frac: float = 1.1
     confidence: float = 0.5
     max_fg_frac: float = 0.35
-    middles: bool = True
     when_occluded: bool = True
 
 
@@ -140,54 +134,3 @@ def find_limb_end(fg: np.ndarray, parent_uv: np.ndarray, last_vec: np.ndarray, s
     if _inside(torso, end) or _inside(torso, parent_uv + 0.5 * length * d):
         return None
     return end
-
-
-def covered(fg: np.ndarray, a: np.ndarray, b: np.ndarray, s: SilhouetteSettings) -> bool:
-    """Whether the segment ``a`` -> ``b`` (working px) lies on mask ``fg``: its end on it and no more
-    than ``max_gap`` consecutive of its ``samples`` samples off it."""
-    h, w = fg.shape
-    t = np.linspace(1.0 / s.samples, 1.0, s.samples)
-    ij = np.round(a[None] + t[:, None] * (b - a)[None]).astype(int)
-    inside = (ij[:, 0] >= 0) & (ij[:, 0] < w) & (ij[:, 1] >= 0) & (ij[:, 1] < h)
-    on = np.zeros(len(t), bool)
-    on[inside] = fg[ij[inside, 1], ij[inside, 0]]
-    run = longest = 0
-    for v in on:
-        run = 0 if v else run + 1
-        longest = max(longest, run)
-    return bool(on[-1] and longest <= s.max_gap)
-
-
-def find_limb_middle(fg: np.ndarray, upper_uv: np.ndarray, lower_uv: np.ndarray, len_upper: float,
-                     len_lower: float, predicted_uv: np.ndarray, s: SilhouetteSettings,
-                     torso: np.ndarray | None = None) -> np.ndarray | None:
-    """Where a lost elbow or knee lies between its seen neighbours, (2,) working px, or None.
-
-    upper_uv, lower_uv : (2,) the seen shoulder (hip) and wrist (ankle); len_upper, len_lower : the
-    two bones' image lengths; predicted_uv : (2,) where the joint was predicted.  The joint lies
-    on both circles (the two places mirrored about the line between the neighbours; on that
-    line, at the lengths' ratio, when the limb is stretched farther than the lengths reach);
-    the one nearer the prediction whose two bones the mask covers (:func:`covered`) and whose
-    bones' middles are not over the torso.  None when neither is, or the mask is not a silhouette.
-    """
-    if fg.mean() > s.max_fg_frac or not (np.all(np.isfinite(upper_uv)) and np.all(np.isfinite(lower_uv))):
-        return None
-    d = lower_uv - upper_uv
-    dist = float(np.hypot(*d))
-    if not (dist > 1.0 and len_upper > 0 and len_lower > 0):
-        return None
-    e = d / dist
-    if dist >= len_upper + len_lower:
-        places = [upper_uv + d * (len_upper / (len_upper + len_lower))]
-    else:
-        along = (dist * dist + len_upper * len_upper - len_lower * len_lower) / (2.0 * dist)
-        off = np.sqrt(max(len_upper * len_upper - along * along, 0.0))
-        normal = np.array([-e[1], e[0]])
-        places = [upper_uv + along * e + off * normal, upper_uv + along * e - off * normal]
-    places.sort(key=lambda p: float(np.hypot(*(p - predicted_uv))) if np.all(np.isfinite(predicted_uv)) else 0.0)
-    for p in places:
-        if _inside(torso, 0.5 * (upper_uv + p)) or _inside(torso, 0.5 * (p + lower_uv)):
-            continue
-        if covered(fg, upper_uv, p, s) and covered(fg, p, lower_uv, s):
-            return p
-    return None
