@@ -3,7 +3,7 @@
 Run from the project root::
 
     python benchmarks/track.py [--data ../shared/data/video/pose2sim_single] [--frames 100]
-                               [--predict-frames K] [--no-background-check]
+                               [--predict-frames K] [--no-background-check] [--annotations 8]
 
 For each camera: a first-frame annotation is built from the OpenPose
 BODY_25B reference at frame 0 (humanimation.track.reference), the 16 joints
@@ -158,23 +158,28 @@ def run_camera(cam: str, data: Path, n_frames: int, tmp: Path, keyframe_every=()
     return result
 
 
+def camera_and_3d_reference(cam: str, data: Path, image_size: tuple[int, int], n: int):
+    """The camera ``cam`` of cameras_cam01_cam02.json for frames of ``image_size``, the
+    triangulated TRC's first ``n`` frames as our 16 joints in that camera's frame (N, 16, 3)
+    metres, and the subject's height from the TRC (metres)."""
+    c = json.loads((data / "cameras_cam01_cam02.json").read_text())[cam]
+    # The calibration states 1088 px wide; the video is 1080: K is kept, the size is the video's.
+    camera = Camera(np.array(c["K"]), image_size, np.array(c["dist"]))
+    R, t = np.array(c["world2cam_R"]), np.array(c["world2cam_t_m"])
+    trc = load_trc(data / "ref3d_pose2sim_triangulated_0-100_filt_butterworth.trc")
+    ref_world = joints_from_named({k: trc[v][:n] for k, v in TRC_NAMES.items()})
+    return camera, ref_world @ R.T + t, stature_m(trc)
+
+
 def run_3d(result: dict, data: Path) -> dict | None:
     try:
         from humanimation.reconstruct import reconstruct
     except ImportError as e:
         print(f"  3D: skipped, humanimation.reconstruct is not available ({e})")
         return None
-    cams = json.loads((data / "cameras_cam01_cam02.json").read_text())
-    c = cams[result["cam"]]
     source = result["source"]
-    # The calibration states 1088 px wide; the video is 1080: K is kept, the size is the video's.
-    camera = Camera(np.array(c["K"]), source.image_size, np.array(c["dist"]))
-    R, t = np.array(c["world2cam_R"]), np.array(c["world2cam_t_m"])
-    trc = load_trc(data / "ref3d_pose2sim_triangulated_0-100_filt_butterworth.trc")
     n = result["n"]
-    ref_world = joints_from_named({k: trc[v][:n] for k, v in TRC_NAMES.items()})
-    ref_cam = ref_world @ R.T + t
-    height = stature_m(trc)
+    camera, ref_cam, height = camera_and_3d_reference(result["cam"], data, source.image_size, n)
     print(f"  3D: camera {result['cam']} of cameras_cam01_cam02.json, height {height:.2f} m (from the TRC), "
           "root = mid-hip; kfK = ours with reference keyframes every K frames")
     inputs = dict(result["tracks"])
@@ -185,6 +190,34 @@ def run_3d(result: dict, data: Path) -> dict | None:
         motion = reconstruct(tracks, camera=camera, height_m=height, frames=source)
         out[name] = errors_3d(motion.joints_cam[:n], ref_cam)
     return out
+
+
+def run_annotation_spread(cam: str, data: Path, n_frames: int, tmp: Path, k: int, options=None) -> dict:
+    """One run of this tracker is chaotic (a few pixels at frame 0 change which joints are lost
+    later): the mean over ``k`` frame-0 annotations -- the reference's, then ``k - 1`` with
+    N(0, 2 px) added to every point (seeds 1 .. k-1) -- of the 2D median / p90 px, the limb
+    points missing, the most frames lost, and the 3D root-relative / PA-MPJPE mm after
+    ``reconstruct`` with the camera (as :func:`run_3d`)."""
+    from humanimation.reconstruct import reconstruct
+    ref = joints_from_body25b(load_ref2d(data / "ref2d_openpose_body25b_cam01_cam02.tar.gz", cam, tmp))
+    source = open_video(data / f"{cam}.mp4")
+    n = min(n_frames, source.n_frames, ref.shape[0])
+    frames = list(source.frames(0, n, gray=True))
+    camera, ref_cam, height = camera_and_3d_reference(cam, data, source.image_size, n)
+    rows = []
+    for i in range(k):
+        start = ref[0] + (np.random.default_rng(i).normal(0.0, 2.0, ref[0].shape) if i else 0.0)
+        r = track(frames, annotations_from_points(start, source.image_size), n_frames=n,
+                  image_size=source.image_size, fps=source.fps, progress=False, options=options)
+        e2 = pixel_errors(r.tracks.uv, ref[:n])
+        motion = reconstruct(r.tracks, camera=camera, height_m=height, frames=source)
+        e3 = errors_3d(motion.joints_cam[:n], ref_cam)
+        rows.append((e2["median_px"], e2["p90_px"], e2["missing_frac"], e2["max_lost_frames"],
+                     e3["mpjpe_mm"], e3["pa_mpjpe_mm"]))
+    source.close()
+    m = np.mean(np.array(rows), axis=0)
+    return {"median_px": m[0], "p90_px": m[1], "missing_frac": m[2], "max_lost_frames": m[3],
+            "mpjpe_mm": m[4], "pa_mpjpe_mm": m[5]}
 
 
 SYNTHETIC_CLIPS = (("cmu_02_01_walk.bvh", 30.0), ("cmu_05_06_dance.bvh", 30.0))
@@ -235,6 +268,9 @@ def main(argv=None) -> int:
                     help="frames of each synthetic clip (0 to skip the synthetic part)")
     ap.add_argument("--predict-frames", type=int, metavar="K",
                     help="PassSettings.predict_frames (default: the library's default)")
+    ap.add_argument("--annotations", type=int, default=1, metavar="K",
+                    help="also the mean over K frame-0 annotations (the reference's and K-1 with N(0, 2 px) "
+                         "added): one run is chaotic (default 1: only the reference's)")
     ap.add_argument("--no-background-check", action="store_true",
                     help="turn off the check for points that slid onto the static background")
     args = ap.parse_args(argv)
@@ -278,6 +314,12 @@ def main(argv=None) -> int:
                 for name, e in e3.items():
                     print(f"  3D from {name:6s}: root-relative MPJPE {e['mpjpe_mm']:.0f} mm, PA-MPJPE {e['pa_mpjpe_mm']:.0f} mm")
             r["source"].close()
+            if args.annotations > 1:
+                m = run_annotation_spread(cam, args.data, args.frames, Path(tmp), args.annotations, options)
+                print(f"  mean over {args.annotations} frame-0 annotations: 2D median {m['median_px']:.1f} px, "
+                      f"p90 {m['p90_px']:.0f} px, limb points missing {100 * m['missing_frac']:.1f} %, "
+                      f"max lost {m['max_lost_frames']:.0f} frames; 3D root-relative {m['mpjpe_mm']:.1f} mm, "
+                      f"PA {m['pa_mpjpe_mm']:.1f} mm")
     return 0
 
 
