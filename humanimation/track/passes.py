@@ -114,9 +114,7 @@ class PassSettings:
 #: The limb ends looked for on the silhouette (:mod:`.silhouette`) when lost: wrists and ankles
 #: (with the elbows and knees too, the Pose2Sim cam01's elbows went astray from a wrong shoulder:
 #: docs/tracking.md, session 20).
-SILHOUETTE_JOINTS = frozenset(j for j in range(NUM_JOINTS)
-                              if PARENTS[j] >= 0 and any(PARENTS[j] == c for _, c in LIMB_BONES)
-                              and any(j == c for _, c in LIMB_BONES))
+SILHOUETTE_JOINTS = frozenset(c for p, c in LIMB_BONES if p in {lower for _, lower in LIMB_BONES})
 
 
 class TrackingPass:
@@ -291,8 +289,9 @@ class TrackingPass:
         # 5. Lost joints are predicted: carried along rigidly with their parent
         #    (the bone keeps its last image vector), else with the mean motion
         #    of their seen neighbours; kept within reach of the parent.  Then
-        #    they are searched for (not when occluded this frame: the occluder
-        #    is in the way).
+        #    they are searched for with their templates (not when occluded this
+        #    frame: the occluder is in the way), else a wrist or ankle on the
+        #    silhouette about its seen parent.
         lost = ~alive & ~self.hidden & np.isfinite(self.uv[:, 0])
         fg_cache: list = []
         for j in ROOT_FIRST:
