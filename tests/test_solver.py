@@ -7,7 +7,7 @@ import scipy.sparse as sp
 from scipy.linalg import solve_triangular
 from scipy.linalg.lapack import dpbtrf
 
-from humanimation.refine.solver import _band_forward, _lower_band, solve_banded_lm
+from humanimation.refine.solver import _band_forward, _lower_band, _robust, solve_banded_lm
 
 
 def _chain_problem(n_frames=40, per_frame=6, n_global=3, seed=0):
@@ -110,3 +110,18 @@ def test_sequence_jacobian_structure_is_in_column_major_order():
     assert p.csc_indptr[-1] == len(p.rows) and np.all(np.diff(p.csc_indptr) >= 0)
     J = p._csc(np.arange(len(p.rows), dtype=float) + 1)      # each value lands at its own (row, col)
     assert J[p.rows[5], p.cols[5]] == 6.0 and J[p.rows[-1], p.cols[-1]] == len(p.rows)
+
+
+def test_robust_losses_pinned_by_numbers():
+    r = np.array([0.5, 3.0, 3.0, 3.0])
+    w, cost = _robust(r, robust_rows=[1], f_scale=1.5, cauchy_rows=[2])
+    # plain: r^2 / 2; soft-L1: f^2 (sqrt(1 + (r/f)^2) - 1); Cauchy: f^2 / 2 log(1 + (r/f)^2)
+    assert cost == pytest.approx(0.125 + 2.25 * (np.sqrt(5) - 1) + 1.125 * np.log(5) + 4.5)
+    np.testing.assert_allclose(w, [1.0, 5 ** -0.25, 5 ** -0.5, 1.0])
+    # near zero both are the plain loss; far out Cauchy's pull (w^2 r) falls, soft-L1's stays
+    far = np.array([30.0, 30.0])
+    wf, _ = _robust(far, robust_rows=[0], f_scale=1.5, cauchy_rows=[1])
+    assert (wf[1] ** 2 * 30.0) < 0.2 < 1.4 < (wf[0] ** 2 * 30.0) < 1.6
+    # a row in both gets Cauchy's
+    w2, _ = _robust(r, robust_rows=[1, 2], f_scale=1.5, cauchy_rows=[2])
+    np.testing.assert_allclose(w2, w)

@@ -35,7 +35,7 @@ Residuals (each divided by its scale, so all are dimensionless)
   a few per cent, so it is not imposed exactly); and on the log focal
   length when it is free;
 * the planted ankles' distances to the floor plane over ``FLOOR_SIGMA_M``
-  (soft-L1), and a prior on the plane's tilts from its start;
+  (Cauchy's loss), and a prior on the plane's tilts from its start;
 * the learned pose prior of the choices (:mod:`humanimation.lift.pose_prior`) on
   each limb's pair of bones, charged on its lower joint (wrists, ankles):
   ``sqrt(POSE_PRIOR_W x cost + POSE_PRIOR_FLOOR)``, its Jacobian by forward
@@ -106,8 +106,16 @@ LIMB_STRETCH_LOG = float(np.log(1.15))
 LIMB_STRETCH_SIGMA = 0.01
 #: A joint said to stand on the floor (a planted ankle) lies this far (metres) from one
 #: plane shared by the whole sequence, the plane's pose being three more unknowns
-#: (its normal's two tilts from the start's, and its offset); beyond ROBUST_SCALE
-#: sigmas the cost grows linearly (a heel raised, a foot on tip-toe).
+#: (its normal's two tilts from the start's, and its offset).  Its loss is Cauchy's, at
+#: ROBUST_SCALE sigmas: a point far off the plane -- a heel raised, a foot resting on its
+#: toes, which the image shows as still as a planted one -- stops pulling the leg, where
+#: soft-L1's pull stayed constant.  Measured (session 20, benchmarks/battery.py, mean
+#: root-relative mm of the 8 cases, soft-L1 / Cauchy): exact 2D 23.3 / 22.3 (the dance
+#: 48.0 / 44.9 at yaw 0, 45.7 / 40.6 at 60), height only 48.3 / 48.6, lengths given 39.5 /
+#: 39.6, 20 % missing 51.0 / 50.8, no camera 50.6 / 50.3, noise seed 1 49.3 / 48.8, 5 px
+#: 64.3 / 64.5, 30 fps 64.8 / 64.3, --occlude 1 55.3 / 55.6, 10 / 20 / 30 deg down 56.4 /
+#: 53.0 / 60.4 -> 56.1 / 52.4 / 59.7, the ASF/AMC clips 53.7 / 53.3 (10 / 20 deg down
+#: 64.2 / 71.5 -> 63.8 / 71.3).
 FLOOR_SIGMA_M = 0.04
 #: Prior on the floor normal's tilt away from its start (radians, each of two axes).
 FLOOR_TILT_SIGMA = 0.2
@@ -585,11 +593,13 @@ def refine_sequence(joints_init: np.ndarray, uv: np.ndarray, camera: Camera, ske
     robust = np.zeros(prob.n_res, dtype=bool)
     robust[:2 * N16] = True
     robust[prob.r_acc:prob.r_len] = True
+    # Cauchy on the floor's points (a foot on its toes stops pulling)
+    cauchy = np.zeros(prob.n_res, dtype=bool)
     if floor_pts is not None:
-        robust[prob.r_floor:prob.r_floor + len(floor_pts.frames)] = True
+        cauchy[prob.r_floor:prob.r_floor + len(floor_pts.frames)] = True
     sol = solve_banded_lm(lambda x: prob.residuals(x, with_jac=True), x0, local_order=local_order,
                           global_idx=global_idx, bandwidth=2 * per_frame + 2, robust_rows=robust,
-                          f_scale=ROBUST_SCALE, max_iter=max_iter, on_iteration=on_iteration)
+                          f_scale=ROBUST_SCALE, max_iter=max_iter, on_iteration=on_iteration, cauchy_rows=cauchy)
     X = prob.points(sol.x)[0]
     z, e, g, logf = prob.split(sol.x)
     lengths = {k: float(np.exp(g[BONE_GROUP[b]])) for b, k in enumerate(BONE_KEYS)}

@@ -143,18 +143,27 @@ def _band_backward(L, y):
     return x
 
 
-def _robust(r, robust_rows, f_scale):
+def _robust(r, robust_rows, f_scale, cauchy_rows=slice(0, 0)):
     """Per-residual sqrt weights and the total cost.
 
-    robust_rows : boolean mask or index of the residuals with the soft-L1 loss.
+    robust_rows : boolean mask or index of the residuals with the soft-L1 loss;
+    cauchy_rows : ... with the Cauchy loss (f^2 / 2 log(1 + (r / f)^2): it stops pulling
+    far residuals).
     """
     w = np.ones_like(r)
     mask = np.zeros(r.size, dtype=bool)
     mask[robust_rows] = True
+    cmask = np.zeros(r.size, dtype=bool)
+    cmask[cauchy_rows] = True
+    mask &= ~cmask
     s = (r[mask] / f_scale) ** 2
     cost_rob = f_scale ** 2 * np.sum(np.sqrt(1 + s) - 1)
     w[mask] = (1 + s) ** -0.25
-    return w, cost_rob + 0.5 * np.sum(r[~mask] ** 2)
+    sc = (r[cmask] / f_scale) ** 2
+    cost_c = 0.5 * f_scale ** 2 * np.sum(np.log1p(sc))
+    w[cmask] = (1 + sc) ** -0.5
+    plain = ~(mask | cmask)
+    return w, cost_rob + cost_c + 0.5 * np.sum(r[plain] ** 2)
 
 
 def solve_banded_lm(*args, **kwargs) -> SolveResult:
@@ -166,7 +175,7 @@ def solve_banded_lm(*args, **kwargs) -> SolveResult:
 
 
 def _solve_banded_lm(fun, x0, *, local_order: np.ndarray, global_idx: np.ndarray, bandwidth: int,
-                    robust_rows=slice(0, 0), f_scale: float = 1.0, max_iter: int = 30,
+                    robust_rows=slice(0, 0), f_scale: float = 1.0, max_iter: int = 30, cauchy_rows=slice(0, 0),
                     rtol: float = 1e-6, lam0: float = 1e-3, on_iteration=None) -> SolveResult:
     """Minimise ``sum rho(r_i(x))`` by Levenberg-Marquardt.
 
@@ -181,12 +190,13 @@ def _solve_banded_lm(fun, x0, *, local_order: np.ndarray, global_idx: np.ndarray
         (e.g. two frames' worth of unknowns plus one joint's, when residuals
         couple frames at most 2 apart and a joint's unknowns are consecutive)
     robust_rows : the residuals that get the soft-L1 loss
+    cauchy_rows : the residuals that get the Cauchy loss (:func:`_robust`)
     on_iteration : optional callable ``(iteration, max_iter)`` after each iteration
     """
     x = np.array(x0, dtype=float)
     nl, ng = len(local_order), len(global_idx)
     r, J = fun(x)
-    w, cost = _robust(r, robust_rows, f_scale)
+    w, cost = _robust(r, robust_rows, f_scale, cauchy_rows)
     lam = lam0
     layout = None
     work = None
@@ -234,7 +244,7 @@ def _solve_banded_lm(fun, x0, *, local_order: np.ndarray, global_idx: np.ndarray
             step[global_idx] = -dg
             x_new = x + step
             r_new, J_new = fun(x_new)
-            w_new, cost_new = _robust(r_new, robust_rows, f_scale)
+            w_new, cost_new = _robust(r_new, robust_rows, f_scale, cauchy_rows)
             if np.isfinite(cost_new) and cost_new < cost:
                 rel = (cost - cost_new) / max(cost, 1e-300)
                 x, r, J, w, cost = x_new, r_new, J_new, w_new, cost_new
