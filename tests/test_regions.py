@@ -181,3 +181,33 @@ def test_a_limb_joint_slid_up_its_limb_is_pushed_back_out_to_the_shortest_limb()
     for upper, lower in LIMB_BONES:
         if np.all(np.isfinite(tp.uv[[upper, lower]])):
             assert np.linalg.norm(tp.uv[lower] - tp.uv[upper]) >= 0.85 * np.linalg.norm(uv0[lower] - uv0[upper]) - 1e-6
+
+
+def _lost_shoulder_pass(regions_settings, lost_for):
+    """A pass on the sliding torso scene whose right shoulder has been lost for ``lost_for`` frames
+    (placed 40 px off, where neither its window nor a template search finds it), stepped once."""
+    from humanimation.track.passes import PassSettings, TrackingPass
+    frames, uv0, shift = _torso_scene()
+    rs = JOINT_INDEX["right_shoulder"]
+    tp = TrackingPass(PassSettings(regions=regions_settings, predict_frames=10))
+    tp.start(frames[0], uv0)
+    tp.step(frames[1])
+    tp.alive[rs], tp.predicted[rs] = False, False
+    tp.lost_frames[rs] = lost_for
+    tp.uv[rs] = tp.uv[rs] + (0.0, 40.0)
+    before = tp.uv[rs].copy()
+    out, conf, _ = tp.step(frames[2])
+    return tp, out, conf, rs, before, shift
+
+
+def test_a_long_lost_torso_joint_is_carried_with_the_followed_torso_at_low_confidence():
+    tp, out, conf, rs, before, shift = _lost_shoulder_pass(RegionSettings(), lost_for=30)
+    assert tp.torso_followed and not tp.alive[rs]
+    # output where the torso's motion takes it (past predict_frames), at torso_carry_conf
+    assert np.allclose(out[rs], before + shift, atol=0.5)
+    assert conf[rs] == RegionSettings().torso_carry_conf
+    # without the rule it is missing; and with too few members seen the torso does not carry it
+    _, out_off, conf_off, *_ = _lost_shoulder_pass(RegionSettings(torso_carry_min_seen=0), lost_for=30)
+    assert np.isnan(out_off[rs]).all() and conf_off[rs] == 0
+    _, out_few, *_ = _lost_shoulder_pass(RegionSettings(torso_carry_min_seen=8), lost_for=30)
+    assert np.isnan(out_few[rs]).all()

@@ -145,6 +145,8 @@ class TrackingPass:
         self.key_score = np.full(NUM_JOINTS, np.nan)
         #: per limb bone (index into LIMB_BONES): its band's patch when its lower joint was last seen
         self.band_patches: dict[int, np.ndarray] = {}
+        #: whether the last step moved the joints with the torso's motion
+        self.torso_followed = False
 
     def set_background(self, background: np.ndarray | None) -> None:
         """Take the static background model, (H, W) uint8 at working scale, or None."""
@@ -327,7 +329,21 @@ class TrackingPass:
             self._follow_parts(img_prev, img, uv_prev, was_alive, polygons,
                                regions.fit_parts(corners, part_p1, part_fb, s.regions))
             self._keep_limbs_long()
+            self._carry_with_torso(conf)
         return self.output(), conf, status
+
+    def _carry_with_torso(self, conf: np.ndarray) -> None:
+        """Output the torso's lost joints past ``predict_frames`` while the torso is followed with
+        at least ``torso_carry_min_seen`` of its members seen (their confidence ``torso_carry_conf``)."""
+        r = self.s.regions
+        if r.torso_carry_min_seen <= 0 or not self.torso_followed:
+            return
+        if sum(1 for j in regions.TORSO_MEMBERS if self.alive[j]) < r.torso_carry_min_seen:
+            return
+        for j in regions.TORSO_MEMBERS:
+            if not (self.alive[j] or self.hidden[j] or self.predicted[j]) and np.all(np.isfinite(self.uv[j])):
+                self.predicted[j] = True
+                conf[j] = r.torso_carry_conf
 
     def _found_by_template(self, j: int, img: np.ndarray, conf: np.ndarray) -> bool:
         """Search for lost joint ``j`` around its predicted place with its keyframe template and
@@ -421,7 +437,8 @@ class TrackingPass:
         r = self.s.regions
         torso, *limbs = motions
         members = [j for j in regions.TORSO_MEMBERS if np.all(np.isfinite(uv_prev[j]))]
-        if torso is not None and self._coherent(torso, uv_prev, members):
+        self.torso_followed = torso is not None and self._coherent(torso, uv_prev, members)
+        if self.torso_followed:
             for j in members:
                 self._move_with_part(j, regions.apply(torso, uv_prev[j]), r.torso_snap_px)
         for b, ((upper, lower), band, A) in enumerate(zip(LIMB_BONES, polygons[1:], limbs)):

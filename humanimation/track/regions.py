@@ -69,6 +69,12 @@ class RegionSettings:
     torso_shrink : the torso quadrilateral scaled about its centre by this
     torso_snap_px : a tracked torso joint farther than this from where the
         torso's motion puts it is moved there
+    torso_carry_min_seen : a torso joint lost for longer than the pass's
+        ``predict_frames`` is still output (predicted) in a frame where the torso
+        is followed and at least this many of its 7 members are seen (0: never);
+        fewer seen, the torso's similarity is not anchored (a spinning dancer's
+        torso is no similarity of the image)
+    torso_carry_conf : the confidence of such a carried joint
     limb_width : a limb band's width as a fraction of the bone's image length
     limb_min_width_px : ... and at least this wide
     limb_start : the band starts this fraction of the way from the upper joint
@@ -94,6 +100,8 @@ class RegionSettings:
     limbs: bool = True
     torso_shrink: float = 0.8
     torso_snap_px: float = 1.0
+    torso_carry_min_seen: int = 4
+    torso_carry_conf: float = 0.1
     limb_width: float = 0.35
     limb_min_width_px: float = 4.0
     limb_start: float = 0.15
