@@ -66,8 +66,8 @@ def _method_parameters(method: str) -> dict:
                     "limb_stretch_sigma": s.LIMB_STRETCH_SIGMA,
                     "choice_limb_factor": p.CHOICE_LIMB_FACTOR, "level_view_deg": p.LEVEL_VIEW_DEG,
                     "upright_bones": list(q.UPRIGHT_BONES), "chain_slack": p.CHAIN_SLACK,
-                    "focal_chain_tol": p.FOCAL_CHAIN_TOL, "floor": p.FLOOR, "floor_sigma_m": s.FLOOR_SIGMA_M, "floor_loss": "cauchy",
-                    "floor_tilt_sigma": s.FLOOR_TILT_SIGMA, "floor_roll_sigma": s.FLOOR_ROLL_SIGMA,
+                    "focal_chain_tol": p.FOCAL_CHAIN_TOL, "floor": p.FLOOR, "floor_sigma_m": s.FLOOR_SIGMA_M,
+                    "floor_loss": "cauchy", "floor_tilt_sigma": s.FLOOR_TILT_SIGMA, "floor_roll_sigma": s.FLOOR_ROLL_SIGMA,
                     "floor_min_spread_torso": fl.FLOOR_MIN_SPREAD_TORSO, "planted_min_s": fl.PLANTED_MIN_S,
                     "planted_gap_s": p.PLANTED_GAP_S})
     return out

@@ -175,8 +175,9 @@ def solve_banded_lm(*args, **kwargs) -> SolveResult:
 
 
 def _solve_banded_lm(fun, x0, *, local_order: np.ndarray, global_idx: np.ndarray, bandwidth: int,
-                    robust_rows=slice(0, 0), f_scale: float = 1.0, max_iter: int = 30, cauchy_rows=slice(0, 0),
-                    rtol: float = 1e-6, lam0: float = 1e-3, on_iteration=None) -> SolveResult:
+                    robust_rows=slice(0, 0), f_scale: float = 1.0, max_iter: int = 30,
+                    rtol: float = 1e-6, lam0: float = 1e-3, on_iteration=None,
+                    cauchy_rows=slice(0, 0)) -> SolveResult:
     """Minimise ``sum rho(r_i(x))`` by Levenberg-Marquardt.
 
     Parameters
