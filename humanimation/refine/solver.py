@@ -143,26 +143,31 @@ def _band_backward(L, y):
     return x
 
 
-def _robust(r, robust_rows, f_scale, cauchy_rows=slice(0, 0)):
+def _loss_masks(n, robust_rows, cauchy_rows):
+    """(soft-L1, Cauchy, plain) boolean masks over ``n`` residuals; a row in both takes Cauchy's."""
+    mask = np.zeros(n, dtype=bool)
+    mask[robust_rows] = True
+    cmask = np.zeros(n, dtype=bool)
+    cmask[cauchy_rows] = True
+    mask &= ~cmask
+    return mask, cmask, ~(mask | cmask)
+
+
+def _robust(r, robust_rows, f_scale, cauchy_rows=slice(0, 0), masks=None):
     """Per-residual sqrt weights and the total cost.
 
     robust_rows : boolean mask or index of the residuals with the soft-L1 loss;
     cauchy_rows : ... with the Cauchy loss (f^2 / 2 log(1 + (r / f)^2): it stops pulling
-    far residuals).
+    far residuals); masks : :func:`_loss_masks` of them, when the caller has it.
     """
     w = np.ones_like(r)
-    mask = np.zeros(r.size, dtype=bool)
-    mask[robust_rows] = True
-    cmask = np.zeros(r.size, dtype=bool)
-    cmask[cauchy_rows] = True
-    mask &= ~cmask
+    mask, cmask, plain = _loss_masks(r.size, robust_rows, cauchy_rows) if masks is None else masks
     s = (r[mask] / f_scale) ** 2
     cost_rob = f_scale ** 2 * np.sum(np.sqrt(1 + s) - 1)
     w[mask] = (1 + s) ** -0.25
     sc = (r[cmask] / f_scale) ** 2
     cost_c = 0.5 * f_scale ** 2 * np.sum(np.log1p(sc))
     w[cmask] = (1 + sc) ** -0.5
-    plain = ~(mask | cmask)
     return w, cost_rob + cost_c + 0.5 * np.sum(r[plain] ** 2)
 
 
@@ -197,7 +202,8 @@ def _solve_banded_lm(fun, x0, *, local_order: np.ndarray, global_idx: np.ndarray
     x = np.array(x0, dtype=float)
     nl, ng = len(local_order), len(global_idx)
     r, J = fun(x)
-    w, cost = _robust(r, robust_rows, f_scale, cauchy_rows)
+    masks = _loss_masks(r.size, robust_rows, cauchy_rows)     # the same rows every iteration
+    w, cost = _robust(r, robust_rows, f_scale, cauchy_rows, masks)
     lam = lam0
     layout = None
     work = None
@@ -245,7 +251,7 @@ def _solve_banded_lm(fun, x0, *, local_order: np.ndarray, global_idx: np.ndarray
             step[global_idx] = -dg
             x_new = x + step
             r_new, J_new = fun(x_new)
-            w_new, cost_new = _robust(r_new, robust_rows, f_scale, cauchy_rows)
+            w_new, cost_new = _robust(r_new, robust_rows, f_scale, cauchy_rows, masks)
             if np.isfinite(cost_new) and cost_new < cost:
                 rel = (cost - cost_new) / max(cost, 1e-300)
                 x, r, J, w, cost = x_new, r_new, J_new, w_new, cost_new

@@ -338,7 +338,7 @@ class TrackingPass:
         r = self.s.regions
         if r.torso_carry_min_seen <= 0 or not self.torso_followed:
             return
-        if sum(1 for j in regions.TORSO_MEMBERS if self.alive[j]) < r.torso_carry_min_seen:
+        if self.alive[list(regions.TORSO_MEMBERS)].sum() < r.torso_carry_min_seen:
             return
         for j in regions.TORSO_MEMBERS:
             if not (self.alive[j] or self.hidden[j] or self.predicted[j]) and np.all(np.isfinite(self.uv[j])):
